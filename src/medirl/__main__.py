@@ -1,0 +1,5 @@
+"""``python -m medirl`` runs the CLI."""
+
+from medirl.cli.main import main
+
+main()

@@ -1,0 +1,14 @@
+"""Where each CLI command lives, as ``module:attribute`` strings imported on use.
+
+Commands import their heavy dependencies (torch, OpenCV) only when they run, so
+``medirl --help`` stays fast. To add a command, add one line here.
+"""
+
+from __future__ import annotations
+
+# Top-level commands; a nested dict is a group of subcommands.
+COMMANDS: dict[str, str | dict[str, str]] = {
+    "irl": {
+        "demo": "medirl.cli.irl_demo:demo",
+    },
+}

@@ -1,0 +1,128 @@
+"""Config plumbing: strict pydantic models, YAML loading and ``--set`` overrides.
+
+Every configurable part of medirl defines a :class:`StrictModel` next to its code
+(``medirl/<part>/config.py``); :mod:`medirl.config.root` composes them. Unknown
+keys are errors that name the key and the file they came from.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+M = TypeVar("M", bound=BaseModel)
+
+
+class StrictModel(BaseModel):
+    """Base for every config section: unknown keys are rejected, values validated on assignment."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+
+
+class ConfigError(ValueError):
+    """A config file or override is malformed; the message names the key and its source."""
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """Read a YAML mapping from ``path`` (an empty file is an empty mapping)."""
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except FileNotFoundError as exc:
+        raise ConfigError(f"config file not found: {path}") from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: top level must be a mapping, got {type(data).__name__}")
+    return data
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split ``a.b.c=value`` into its key path and a YAML-parsed value."""
+    if "=" not in text:
+        raise ConfigError(f"override {text!r}: expected KEY=VALUE, e.g. irl.horizon=40")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ConfigError(f"override {text!r}: empty key component")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"override {text!r}: value is not valid YAML: {exc}") from exc
+    return key.split("."), value
+
+
+def deep_merge(base: dict[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """Recursively merge ``update`` into a copy of ``base`` (mappings merge, other values replace)."""
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _set_path(tree: dict[str, Any], path: Sequence[str], value: Any) -> None:
+    node = tree
+    for part in path[:-1]:
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"override {'.'.join(path)}: {part!r} is not a section")
+        node = child
+    node[path[-1]] = value
+
+
+def _format_errors(exc: ValidationError, sources: Mapping[str, str]) -> str:
+    lines = []
+    for err in exc.errors():
+        key = ".".join(str(p) for p in err["loc"])
+        top = ".".join(str(p) for p in err["loc"][:1])
+        source = sources.get(key) or sources.get(top) or "defaults"
+        kind = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
+        lines.append(f"  {key}: {kind} (from {source})")
+    return "invalid configuration:\n" + "\n".join(lines)
+
+
+def _record_sources(tree: Mapping[str, Any], origin: str, out: dict[str, str], prefix: str = "") -> None:
+    for key, value in tree.items():
+        full = f"{prefix}{key}"
+        out[full] = origin
+        if isinstance(value, Mapping):
+            _record_sources(value, origin, out, f"{full}.")
+
+
+def build_config(
+    model: type[M],
+    files: Sequence[Path] = (),
+    overrides: Sequence[str] = (),
+    base: Mapping[str, Any] | None = None,
+) -> M:
+    """Build ``model`` from defaults, then each YAML file in order, then ``KEY=VALUE`` overrides.
+
+    Errors name the offending key and where it came from (a file path or ``--set``).
+    """
+    tree: dict[str, Any] = dict(base or {})
+    sources: dict[str, str] = {}
+    for path in files:
+        data = read_yaml(Path(path))
+        _record_sources(data, str(path), sources)
+        tree = deep_merge(tree, data)
+    for text in overrides:
+        path, value = parse_override(text)
+        _set_path(tree, path, value)
+        sources[".".join(path)] = f"--set {text}"
+    try:
+        return model.model_validate(tree)
+    except ValidationError as exc:
+        raise ConfigError(_format_errors(exc, sources)) from None
+
+
+def dump_yaml(model: BaseModel) -> str:
+    """The fully resolved config as YAML (JSON-compatible values only)."""
+    return yaml.safe_dump(model.model_dump(mode="json"), sort_keys=False)

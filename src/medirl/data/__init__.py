@@ -1,0 +1,1 @@
+"""Datasets: one interface for videos, frames, fixations and metadata."""

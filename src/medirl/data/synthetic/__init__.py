@@ -1,0 +1,1 @@
+"""The synthetic dash-cam world with simulated attentive drivers (the embedded default)."""

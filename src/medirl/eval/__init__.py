@@ -1,0 +1,1 @@
+"""Saliency and scanpath metrics, baselines and aggregation."""

@@ -1,0 +1,1 @@
+"""Eye-tracking preprocessing: gaps, outliers, fixation detection, frame alignment."""

@@ -1,0 +1,1 @@
+"""Maximum-entropy IRL engine over a grid MDP of image patches."""

@@ -1,0 +1,1 @@
+"""Fixation maps, mean maps and important-frame sampling."""

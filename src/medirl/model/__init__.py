@@ -1,0 +1,1 @@
+"""MEDIRL model: foveated state, reward network, policy and prediction."""

@@ -1,0 +1,1 @@
+"""MEDIRL training: sampling, losses, schedule, checkpoints, distributed."""

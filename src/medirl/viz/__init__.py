@@ -1,0 +1,1 @@
+"""Visualisation: overlays, plots and pictures for people to check."""
