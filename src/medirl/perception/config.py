@@ -7,6 +7,45 @@ from pydantic import Field
 from medirl.config.base import StrictModel
 
 
+class LaneConfig(StrictModel):
+    """Classical ego-lane tracker: Canny edges + probabilistic Hough inside a road region."""
+
+    horizon_prior: float = Field(0.45, gt=0.0, lt=1.0, description="horizon row as a fraction of height when nothing is tracked yet")
+    roi_top_margin: float = Field(0.04, ge=0.0, lt=0.5, description="road region starts this fraction of height below the horizon")
+    canny_low: int = Field(50, ge=0, description="Canny lower hysteresis threshold")
+    canny_high: int = Field(150, ge=1, description="Canny upper hysteresis threshold")
+    hough_threshold: int = Field(12, ge=1, description="Hough accumulator votes for a segment")
+    hough_min_length: float = Field(0.04, gt=0.0, description="shortest segment, fraction of image height")
+    hough_max_gap: float = Field(0.06, ge=0.0, description="largest gap joined into one segment, fraction of image height")
+    min_abs_slope: float = Field(0.3, gt=0.0, description="segments flatter than this |dy/dx| are not lane markings")
+    cluster_tol: float = Field(0.04, gt=0.0, description="segments whose bottom x differ by less than this fraction of width form one line")
+    smoothing: float = Field(0.5, ge=0.0, lt=1.0, description="weight of the previous estimate in the exponential smoothing")
+    jump_tol: float = Field(0.25, gt=0.0, description="a line moving more than this fraction of the lane width is a new line (no smoothing)")
+    max_missing: int = Field(10, ge=0, description="frames a side keeps its previous line when not seen")
+    lane_change_window: int = Field(5, ge=1, description="frames over which the lateral drift is measured")
+    lane_change_drift: float = Field(0.12, gt=0.0, description="lateral drift over the window (lane widths) that flags a lane change")
+    lane_change_hold: int = Field(3, ge=0, description="frames the flag stays on after the drift stops")
+
+
+class BrakeLightConfig(StrictModel):
+    """Red, bright, brightness-anomalous pixels inside the lead vehicle's box (paper Sec. 3.1)."""
+
+    red_hue_low: int = Field(10, ge=0, le=179, description="red is hue <= this (OpenCV hue 0-179)")
+    red_hue_high: int = Field(160, ge=0, le=179, description="... or hue >= this")
+    min_saturation: int = Field(100, ge=0, le=255, description="minimum HSV saturation of a red pixel")
+    min_value: int = Field(100, ge=0, le=255, description="minimum HSV value of a red pixel")
+    anomaly_k: float = Field(1.5, ge=0.0, description="lit when V > running mean + k * running std of the vehicle's V")
+    running_rate: float = Field(0.2, gt=0.0, le=1.0, description="exponential update rate of a vehicle's brightness statistics")
+    min_area: float = Field(0.004, ge=0.0, description="lit area needed, fraction of the box area")
+    min_pixels: int = Field(2, ge=1, description="lit pixels needed whatever the box size")
+
+
+class DepthConfig(StrictModel):
+    """Flat-road nearness prior."""
+
+    vehicle_min_score: float = Field(0.3, ge=0.0, le=1.0, description="detections below this score are not painted into the depth map")
+
+
 class PerceptionConfig(StrictModel):
     """Input size, patch grid and backend choice per role."""
 
@@ -14,3 +53,9 @@ class PerceptionConfig(StrictModel):
     input_width: int = Field(256, ge=16, description="model input width in pixels")
     grid_rows: int = Field(12, ge=1, description="patch grid rows n")
     grid_cols: int = Field(15, ge=1, description="patch grid cols m")
+
+    lanes: LaneConfig = Field(default_factory=LaneConfig, description="ego-lane tracker")
+    brake_lights: BrakeLightConfig = Field(default_factory=BrakeLightConfig, description="brake-light detector")
+    depth: DepthConfig = Field(default_factory=DepthConfig, description="flat-road depth prior")
+    lead_min_score: float = Field(0.3, ge=0.0, le=1.0, description="vehicles below this score cannot be the lead")
+    signal_min_score: float = Field(0.4, ge=0.0, le=1.0, description="traffic light / stop sign score for I_signal")
