@@ -6,7 +6,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 source "$ROOT/scripts/bootstrap.sh"
 cd "$ROOT"
 echo "== ruff"
-ruff check src tests benchmarks
+ruff check .
 echo "== mypy (src/medirl/irl, src/medirl/eval)"
 mypy src/medirl/irl src/medirl/eval
 echo "== pytest"

@@ -11,10 +11,15 @@ want="$(cat "$ROOT/requirements/lock.txt" "$ROOT/requirements/no-deps.txt" "$ROO
 if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$STAMP" 2>/dev/null)" != "$want" ]; then
   echo "[bootstrap] installing pinned dependencies into $VENV (first run takes a few minutes)" >&2
   [ -x "$VENV/bin/python" ] || "$PY" -m venv "$VENV"
-  "$VENV/bin/python" -m pip install -q --upgrade pip >&2
-  "$VENV/bin/python" -m pip install -q -r "$ROOT/requirements/lock.txt" >&2
-  "$VENV/bin/python" -m pip install -q --no-deps -r "$ROOT/requirements/no-deps.txt" >&2
-  "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e "$ROOT" >&2
+  LOG="$VENV/install.log"
+  if ! { "$VENV/bin/python" -m pip install -q --upgrade pip \
+         && "$VENV/bin/python" -m pip install -q -r "$ROOT/requirements/lock.txt" \
+         && "$VENV/bin/python" -m pip install -q --no-deps -r "$ROOT/requirements/no-deps.txt" \
+         && "$VENV/bin/python" -m pip install -q --no-deps --no-build-isolation -e "$ROOT"; } >"$LOG" 2>&1; then
+    grep -v "is ignored: it is neither a file nor a directory" "$LOG" | tail -30 >&2
+    echo "[bootstrap] installation failed; full log: $LOG" >&2
+    exit 1
+  fi
   echo "$want" > "$STAMP"
 fi
 export PATH="$VENV/bin:$PATH"
