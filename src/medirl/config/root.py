@@ -13,7 +13,7 @@ from medirl.eval.config import EvalConfig
 from medirl.gaze.config import GazeConfig
 from medirl.irl.config import IRLConfig
 from medirl.maps.config import MapsConfig
-from medirl.model.config import ModelConfig
+from medirl.model.config import ModelConfig, PredictConfig
 from medirl.perception.config import PerceptionConfig
 from medirl.training.config import TrainConfig
 
@@ -28,6 +28,7 @@ class MedirlConfig(StrictModel):
     perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
     irl: IRLConfig = Field(default_factory=IRLConfig)
     model: ModelConfig = Field(default_factory=ModelConfig)
+    predict: PredictConfig = Field(default_factory=PredictConfig)
     train: TrainConfig = Field(default_factory=TrainConfig)
     eval: EvalConfig = Field(default_factory=EvalConfig)
 

@@ -1,14 +1,71 @@
-"""Configuration of the MEDIRL model."""
+"""Configuration of the MEDIRL model and of prediction."""
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Literal
+
+from pydantic import Field, field_validator
 
 from medirl.config.base import StrictModel
+
+#: Mirrors :data:`medirl.perception.features.GROUP_NAMES` (a test keeps them equal); a copy so
+#: that loading a config does not import torch.
+GROUP_NAMES: tuple[str, ...] = ("X", "Y", "Z", "G", "M", "U", "D", "S")
 
 
 class ModelConfig(StrictModel):
     """Reward network and foveated state (paper Sec. 3.2 and implementation details)."""
 
     conv_channels: list[int] = Field(default_factory=lambda: [52, 34, 20, 20], description="units of the four conv layers")
-    fovea_radius: float = Field(1.0, gt=0.0, description="radius of the fixation mask E in patches")
+    kernel_size: int = Field(3, ge=1, description="odd kernel size of the conv layers ('same' zero padding)")
+    fovea_radius: float = Field(1.0, gt=0.0, description="radius of the fixation mask E in patches (boundary inclusive)")
+    use_speed: bool = Field(True, description="feed the ego speed through a fully connected layer")
+    speed_features: int = Field(4, ge=1, description="output units of the speed layer, concatenated to the state as maps")
+    speed_scale_kmh: float = Field(100.0, gt=0.0, description="speed is divided by this before the speed layer")
+    disabled_groups: list[str] = Field(
+        default_factory=list, description="feature groups masked to zero at the reward net input (Table 4 ablations)"
+    )
+
+    @field_validator("conv_channels")
+    @classmethod
+    def _positive_channels(cls, value: list[int]) -> list[int]:
+        if not value or any(c < 1 for c in value):
+            raise ValueError(f"conv_channels must be a non-empty list of positive ints, got {value}")
+        return value
+
+    @field_validator("kernel_size")
+    @classmethod
+    def _odd_kernel(cls, value: int) -> int:
+        if value % 2 != 1:
+            raise ValueError(f"kernel_size must be odd for 'same' padding, got {value}")
+        return value
+
+    @field_validator("disabled_groups")
+    @classmethod
+    def _known_groups(cls, value: list[str]) -> list[str]:
+        unknown = sorted(set(value) - set(GROUP_NAMES))
+        if unknown:
+            raise ValueError(f"unknown feature groups {unknown}; known: {', '.join(GROUP_NAMES)}")
+        return value
+
+
+class PredictConfig(StrictModel):
+    """Scanpath and attention-map prediction (``medirl predict``)."""
+
+    fixations_per_frame: int = Field(3, ge=1, description="fixations K generated per frame")
+    mode: Literal["greedy", "sample"] = Field("greedy", description="next fixation: argmax or a draw from the stays distribution")
+    seed: int = Field(0, description="seed of the sampling generator (mode=sample)")
+    start: Literal["centre", "previous"] = Field(
+        "centre", description="where each frame's scanpath starts: the frame centre (or a given point) or the last fixation"
+    )
+    ior_factor: float = Field(0.0, ge=0.0, le=1.0, description="multiplier of a visited cell's probability (0 = never)")
+    ior_window: int = Field(3, ge=0, description="fixations after a visit during which the cell stays at ior_factor")
+    ior_recovery: float = Field(
+        0.5, ge=0.0, lt=1.0, description="after the window, the remaining suppression is multiplied by this per fixation"
+    )
+    sigma_px: float | None = Field(
+        None, gt=0.0, description="Gaussian sigma of the map in frame pixels (one degree); None = one patch width"
+    )
+    write_png: bool = Field(True, description="also write each map as an 8-bit PNG")
+    write_video: bool = Field(True, description="write DIR/<video>_overlay.mp4 with heat map and scanpath")
+    overlay_fps: float = Field(10.0, gt=0.0, description="frame rate of the overlay video when the source has none")

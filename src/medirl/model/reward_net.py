@@ -1,0 +1,86 @@
+"""The reward network: foveated state -> reward of each of the 7 actions in each cell.
+
+Paper, implementation details: four convolutional layers of 52, 34, 20 and 20 ReLU
+units, batch normalisation after each ReLU; the driving task as one-hot maps
+concatenated to the input of every convolutional layer (a task-dependent bias,
+supplementary); the speed through a fully connected layer concatenated to the state.
+Our choices where the paper is silent: 3x3 kernels with zero 'same' padding; a final
+1x1 convolution (also fed the task maps) to the 7 action channels, with no activation so
+rewards are unbounded reals; speed enters as ``[speed / scale, known]`` with an
+unknown speed (NaN) mapped to ``[0, 0]``, so the layer's bias alone is the learned
+"speed unknown" embedding.
+"""
+
+# ruff: noqa: E741  (O is the paper's name for the foveated state)
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+
+def task_maps(task: torch.Tensor, n_tasks: int, grid: tuple[int, int], dtype: torch.dtype) -> torch.Tensor:
+    """One-hot task maps ``[B, n_tasks, n, m]`` from task indices ``[B]`` int64."""
+    if task.numel() and (int(task.min()) < 0 or int(task.max()) >= n_tasks):
+        raise ValueError(f"task index out of range [0, {n_tasks}): {task.tolist()}")
+    onehot = F.one_hot(task.long(), n_tasks).to(dtype)
+    return onehot[:, :, None, None].expand(-1, -1, grid[0], grid[1])
+
+
+def speed_inputs(speed_kmh: torch.Tensor, scale_kmh: float) -> torch.Tensor:
+    """``[B] km/h (NaN = unknown) -> [B, 2]`` = (speed / scale, 1 if known else 0)."""
+    known = torch.isfinite(speed_kmh)
+    value = torch.where(known, speed_kmh, torch.zeros_like(speed_kmh)) / scale_kmh
+    return torch.stack((value, known.to(value.dtype)), dim=-1)
+
+
+class RewardNet(nn.Module):
+    """``R = f(O, task, speed)``: ``O [B, C, n, m]`` -> reward ``[B, S, A]`` (S = n*m row-major)."""
+
+    def __init__(
+        self,
+        in_channels: int,
+        channels: Sequence[int] = (52, 34, 20, 20),
+        n_tasks: int = 3,
+        n_actions: int = 7,
+        use_speed: bool = True,
+        speed_features: int = 4,
+        speed_scale_kmh: float = 100.0,
+        kernel_size: int = 3,
+    ) -> None:
+        super().__init__()
+        if kernel_size % 2 != 1:
+            raise ValueError(f"kernel_size must be odd, got {kernel_size}")
+        self.in_channels = in_channels
+        self.n_tasks = n_tasks
+        self.n_actions = n_actions
+        self.use_speed = use_speed
+        self.speed_scale_kmh = speed_scale_kmh
+        self.speed_fc = nn.Linear(2, speed_features) if use_speed else None
+        self.convs = nn.ModuleList()
+        self.norms = nn.ModuleList()
+        width = in_channels + (speed_features if use_speed else 0)
+        for out in channels:
+            self.convs.append(nn.Conv2d(width + n_tasks, out, kernel_size, padding=kernel_size // 2))
+            self.norms.append(nn.BatchNorm2d(out))
+            width = out
+        self.head = nn.Conv2d(width + n_tasks, n_actions, 1)
+
+    def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
+        """Reward ``[B, n*m, A]`` of state ``O [B, C, n, m]``, task ``[B]`` int64, speed ``[B]`` km/h."""
+        if O.dim() != 4 or O.shape[1] != self.in_channels:
+            raise ValueError(f"RewardNet expects O [B, {self.in_channels}, n, m], got {tuple(O.shape)}")
+        B, _, n, m = O.shape
+        tmap = task_maps(task.reshape(B), self.n_tasks, (n, m), O.dtype)
+        x = O
+        if self.speed_fc is not None:
+            speed = speed_kmh if speed_kmh is not None else torch.full((B,), float("nan"))
+            s = self.speed_fc(speed_inputs(speed.reshape(B).to(O.dtype), self.speed_scale_kmh))
+            x = torch.cat((x, s[:, :, None, None].expand(-1, -1, n, m)), dim=1)
+        for conv, norm in zip(self.convs, self.norms, strict=True):
+            x = norm(F.relu(conv(torch.cat((x, tmap), dim=1))))
+        r = self.head(torch.cat((x, tmap), dim=1))  # [B, A, n, m]
+        return r.flatten(2).transpose(1, 2)  # [B, S, A]

@@ -1,0 +1,127 @@
+"""Foveated state dynamics against the paper's equations (Sec. 3.2) on hand-made tensors."""
+
+# ruff: noqa: E741  (O is the paper's name for the foveated state)
+
+from __future__ import annotations
+
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from medirl.model.config import GROUP_NAMES as CONFIG_GROUP_NAMES
+from medirl.model.state import (
+    FoveatedState,
+    cell_index,
+    fovea_mask,
+    foveate_sequence,
+    index_cell,
+    initial_state,
+    update_state,
+)
+from medirl.perception.features import GROUP_NAMES
+
+
+def test_config_group_names_mirror_features() -> None:
+    assert CONFIG_GROUP_NAMES == GROUP_NAMES
+
+
+def test_fovea_radius_one_at_centre_is_a_plus() -> None:
+    E = fovea_mask((5, 5), (2, 2), 1.0)
+    expected = torch.zeros(5, 5)
+    for r, c in [(2, 2), (1, 2), (3, 2), (2, 1), (2, 3)]:
+        expected[r, c] = 1.0
+    assert torch.equal(E, expected)
+    assert E.dtype == torch.float32
+
+
+def test_fovea_radius_one_at_corner_is_three_cells() -> None:
+    E = fovea_mask((4, 6), (0, 5), 1.0)
+    cells = {tuple(rc) for rc in torch.nonzero(E).tolist()}
+    assert cells == {(0, 5), (0, 4), (1, 5)}
+
+
+def test_fovea_boundary_is_inclusive_sqrt2() -> None:
+    E = fovea_mask((5, 5), (2, 2), 2**0.5)
+    assert E.sum() == 9 and torch.equal(E[1:4, 1:4], torch.ones(3, 3))
+    E_small = fovea_mask((5, 5), (2, 2), 0.5)
+    assert E_small.sum() == 1 and E_small[2, 2] == 1
+
+
+def test_fovea_rejects_cell_off_grid() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match="outside the 3x3 grid"):
+        fovea_mask((3, 3), (3, 0))
+
+
+def _frames() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    # Two frames, 2 channels, 3x3 grid: distinct constant values so each cell's source is readable.
+    H1 = torch.full((1, 2, 3, 3), 10.0)
+    H1[:, 1] = 11.0
+    L1 = torch.full((1, 2, 3, 3), 1.0)
+    L1[:, 1] = 2.0
+    H2 = torch.full((1, 2, 3, 3), 20.0)
+    H2[:, 1] = 21.0
+    L2 = torch.full((1, 2, 3, 3), 5.0)
+    return H1, L1, H2, L2
+
+
+def test_two_fixations_and_frame_carry_over_match_the_equations() -> None:
+    H1, L1, H2, L2 = _frames()
+    plus_centre = fovea_mask((3, 3), (1, 1))
+    corner = fovea_mask((3, 3), (0, 0))
+    # Frame 1: O(0,1) = L(1); fixation at the centre, then the top-left corner.
+    O = initial_state(L1)
+    assert torch.equal(O, L1)
+    O = update_state(O, H1, plus_centre[None])
+    O = update_state(O, H1, corner[None])
+    ch0 = torch.tensor([[10.0, 10.0, 1.0], [10.0, 10.0, 10.0], [1.0, 10.0, 1.0]])
+    assert torch.equal(O[0, 0], ch0)
+    assert torch.equal(O[0, 1], ch0 + (ch0 == 10.0) * 1.0 + (ch0 == 1.0) * 1.0)  # 11 where sharp, 2 where blurred
+    # Frame 2: O(1,2) = E(0,2) H(2) + (1 - E(0,2)) O(K,1); L(2) never enters.
+    corner_br = fovea_mask((3, 3), (2, 2))
+    O2 = update_state(O, H2, corner_br[None])
+    expected = ch0.clone()
+    expected[2, 2] = expected[1, 2] = expected[2, 1] = 20.0
+    assert torch.equal(O2[0, 0], expected)
+    assert not (O2 == 5.0).any()
+
+
+def test_foveated_state_class_and_sequence_agree_with_update_state() -> None:
+    H1, L1, H2, L2 = _frames()
+    cells = torch.tensor([[[[1, 1], [0, 0]], [[2, 2], [2, 0]]]])  # [B=1, T=2, K=2, 2]
+    seq = foveate_sequence(torch.stack((H1, H2), 1), torch.stack((L1, L2), 1), cells)
+    assert seq.shape == (1, 2, 3, 2, 3, 3)
+    st_ = FoveatedState(radius=1.0)
+    assert torch.equal(st_.new_frame(H1, L1), L1)
+    st_.fixate(cells[:, 0, 0])
+    st_.fixate(cells[:, 0, 1])
+    assert torch.equal(seq[:, 0, 2], st_.O)
+    assert torch.equal(seq[:, 1, 0], st_.O)  # frame 2 starts from the last state of frame 1
+    st_.new_frame(H2, L2)
+    st_.fixate(cells[:, 1, 0])
+    st_.fixate(cells[:, 1, 1])
+    assert torch.equal(seq[:, 1, 2], st_.O)
+    manual = update_state(update_state(seq[:, 1, 0], H2, fovea_mask((3, 3), (2, 2))[None]), H2, fovea_mask((3, 3), (2, 0))[None])
+    assert torch.equal(manual, st_.O)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 6), st.integers(1, 6), st.floats(0.1, 3.0), st.data())
+def test_update_is_convex_and_idempotent(n: int, m: int, radius: float, data: st.DataObject) -> None:
+    r = data.draw(st.integers(0, n - 1))
+    c = data.draw(st.integers(0, m - 1))
+    g = torch.Generator().manual_seed(n * 31 + m)
+    O, H = torch.randn(2, 3, n, m, generator=g), torch.randn(2, 3, n, m, generator=g)
+    E = fovea_mask((n, m), (r, c), radius)
+    O1 = update_state(O, H, E)
+    inside = E.bool()
+    assert torch.equal(O1[:, :, inside], H[:, :, inside]) and torch.equal(O1[:, :, ~inside], O[:, :, ~inside])
+    assert torch.equal(update_state(O1, H, E), O1)
+
+
+def test_cell_index_roundtrip() -> None:
+    cells = torch.tensor([[0, 0], [2, 3], [11, 14]])
+    idx = cell_index(cells, 15)
+    assert idx.tolist() == [0, 33, 179]
+    assert torch.equal(index_cell(idx, 15), cells)
