@@ -1,1 +1,22 @@
 """Fixation maps, mean maps and important-frame sampling."""
+
+from medirl.maps.cache import MapCache, params_hash
+from medirl.maps.config import MapsConfig
+from medirl.maps.fixmap import (
+    EmptyMapError,
+    MeanMap,
+    fixation_map,
+    fixation_map_window,
+    mean_map,
+    window_frames,
+)
+from medirl.maps.grid import cell_of_point, cells_of_points, grid_counts, grid_mass
+from medirl.maps.important import important_frames, important_runs, kl_divergence
+from medirl.maps.irrelevant import IrrelevantResult, LabelledRegions, exclude_irrelevant_sequences
+
+__all__ = [
+    "EmptyMapError", "IrrelevantResult", "LabelledRegions", "MapCache", "MapsConfig", "MeanMap",
+    "cell_of_point", "cells_of_points", "exclude_irrelevant_sequences", "fixation_map",
+    "fixation_map_window", "grid_counts", "grid_mass", "important_frames", "important_runs",
+    "kl_divergence", "mean_map", "params_hash", "window_frames",
+]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from medirl.config.base import StrictModel
@@ -12,3 +14,13 @@ class MapsConfig(StrictModel):
 
     important_kl: float = Field(0.89, ge=0.0, description="a frame is important when KL(frame || video mean) >= this")
     sequence_length: int = Field(6, ge=1, description="training samples are runs of this many consecutive important frames")
+    sequence_stride: int | None = Field(None, ge=1, description="step between sample starts within a run; None = sequence_length (non-overlapping)")
+    sigma_deg: float = Field(1.0, gt=0.0, description="fixation Gaussian std in degrees of visual angle (when the screen geometry is known)")
+    sigma_px: float = Field(8.0, gt=0.0, description="fixation Gaussian std in pixels of the map when no geometry is known")
+    window: tuple[int, int] = Field((0, 0), description="temporal window (frames before, frames after) pooled into a frame's map; (0, 0) = the frame itself")
+    empty: Literal["zeros", "uniform", "raise"] = Field("zeros", description="map of a frame without fixations")
+    kl_eps: float = Field(2.2204e-16, gt=0.0, description="regulariser of the KL divergence")
+    exclude_irrelevant: bool = Field(False, description="exclude sequences dwelling on irrelevant objects (needs object annotations)")
+    irrelevant_classes: tuple[str, ...] = Field((), description="object classes counted as irrelevant")
+    max_irrelevant_fraction: float = Field(0.4, ge=0.0, le=1.0, description="exclude sequences with more fixations on irrelevant objects")
+    cache_dir: str | None = Field(None, description="folder of the on-disk map cache (None: no cache)")
