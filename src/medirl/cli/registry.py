@@ -8,6 +8,7 @@ from __future__ import annotations
 
 # Top-level commands; a nested dict is a group of subcommands.
 COMMANDS: dict[str, str | dict[str, str]] = {
+    "evaluate": "medirl.cli.evaluate:evaluate",
     "irl": {
         "demo": "medirl.cli.irl_demo:demo",
     },

@@ -1,0 +1,70 @@
+"""``medirl evaluate``: score a folder of predicted maps against ground truth."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import click
+
+from medirl.cli.common import config_options, load_cli_config, user_errors
+
+log = logging.getLogger(__name__)
+
+
+@click.command("evaluate")
+@click.option("--pred", "pred_dir", required=True,
+              type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="Folder of predicted maps (.png 8/16 bit or .npy), any depth.")
+@click.option("--gt", "gt_dir", required=True,
+              type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="Folder of ground-truth maps, matched to --pred by relative path without extension.")
+@click.option("--fixations", "fixations_csv", default=None,
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="FIX.csv with header frame,x,y[,video,observer]; x, y in ground-truth pixels. "
+                   "Without it the fixation metrics (NSS, AUCs, sAUC, IG) are not computed.")
+@click.option("--baseline-map", "baseline_path", default=None,
+              type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Baseline map for IG (e.g. the training set's mean map); default: centre-bias Gaussian.")
+@click.option("--json", "json_out", default=None, type=click.Path(dir_okay=False, path_type=Path),
+              help="Write {metrics, per_frame, skipped, conventions} here.")
+@click.option("--csv", "csv_out", default=None, type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write the per-frame table (with video and s-AUC negative counts) as CSV.")
+@config_options
+@user_errors
+def evaluate(pred_dir: Path, gt_dir: Path, fixations_csv: Path | None, baseline_path: Path | None,
+             json_out: Path | None, csv_out: Path | None, config_files: tuple[Path, ...],
+             overrides: tuple[str, ...]) -> None:
+    """Score predicted saliency maps against ground-truth maps and fixations.
+
+    Metrics follow the MIT saliency benchmark's definitions (see docs/metrics.md):
+    CC, KLD, SIM, F_beta from the maps; NSS, AUC_Judd, AUC_Borji, sAUC, IG from the
+    fixations. Prints the metric means over frames (std over frames, bootstrap CI over
+    videos).
+    """
+    from tqdm import tqdm
+
+    from medirl.eval.evaluate import METRIC_KEYS, evaluate_dirs
+    from medirl.eval.io import read_fixations_csv, read_map
+
+    cfg = load_cli_config(config_files, overrides).eval
+    fixations = read_fixations_csv(fixations_csv) if fixations_csv else None
+    baseline = read_map(baseline_path) if baseline_path else None
+    result = evaluate_dirs(
+        pred_dir, gt_dir, fixations=fixations, baseline_map=baseline,
+        baseline_desc=str(baseline_path) if baseline_path else None, config=cfg,
+        progress=lambda it: tqdm(it, desc="evaluate", unit="frame", leave=False),
+    )
+    summary = result.summary(n_boot=cfg.bootstrap_samples, level=cfg.ci_level, seed=cfg.seed)
+    click.echo(summary.to_markdown())
+    if json_out:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        json_out.write_text(json.dumps(result.to_json(), indent=2))
+        log.info("wrote %s", json_out)
+    if csv_out:
+        csv_out.parent.mkdir(parents=True, exist_ok=True)
+        table = result.frame_table()
+        table[[c for c in ("frame", "video", *METRIC_KEYS, "sAUC_negatives") if c in table]].to_csv(
+            csv_out, index=False)
+        log.info("wrote %s", csv_out)

@@ -1,0 +1,353 @@
+"""Saliency metrics with the MIT saliency benchmark's conventions, in float64 numpy.
+
+Notation: ``pred`` is the predicted map P ``[h, w]``, ``gt`` the continuous ground-truth
+map Q ``[H, W]``, ``fixations`` the points F ``[N, 2]`` as (x, y) pixels of Q's frame
+(pixel (i, j) covers [j, j+1) x [i, i+1), see :mod:`medirl.data.types`). Every metric
+first resizes P to Q's size with bilinear interpolation (half-pixel centres, no
+anti-aliasing), as the MIT code does with ``imresize``.
+
+Conventions that differ between published implementations are fixed here and
+documented in ``docs/metrics.md``:
+
+* ROC metrics are exact Mann-Whitney statistics, ``P(s+ > s-) + 1/2 P(s+ = s-)``; their
+  positives are the *distinct* fixated pixels (MIT's binary ``fixationMap > 0``).
+* Pointwise means (NSS, IG) count every fixation, duplicates included.
+* A constant prediction carries no information: CC 0, NSS 0, every AUC 0.5, F-beta 0,
+  and it is the uniform distribution for KLD, SIM and IG.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: MATLAB's ``eps`` (2^-52), the MIT benchmark's regulariser for KLD and IG.
+EPS = 2.2204e-16
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def check_map(array: NDArray[np.generic], role: str = "map") -> FloatArray:
+    """``array`` as a float64 ``[H, W]`` map; NaN, inf, negative values or a wrong shape raise."""
+    out = np.asarray(array, dtype=np.float64)
+    if out.ndim == 3 and out.shape[2] == 1:
+        out = out[:, :, 0]
+    if out.ndim != 2 or out.size == 0:
+        raise ValueError(f"{role} must be a non-empty [H, W] map, got shape {out.shape}")
+    if not np.isfinite(out).all():
+        raise ValueError(f"{role} contains NaN or infinite values")
+    if out.min() < 0.0:
+        raise ValueError(f"{role} contains negative values (min {out.min():.6g})")
+    return out
+
+
+def _linear_weights(n_in: int, n_out: int) -> tuple[IntArray, IntArray, FloatArray]:
+    # Source coordinate of output sample u under half-pixel alignment: (u + 1/2) n_in/n_out - 1/2.
+    src = (np.arange(n_out, dtype=np.float64) + 0.5) * (n_in / n_out) - 0.5
+    src = np.clip(src, 0.0, n_in - 1.0)
+    i0 = np.floor(src).astype(np.int64)
+    i1 = np.minimum(i0 + 1, n_in - 1)
+    return i0, i1, src - i0
+
+
+def resize_bilinear(array: FloatArray, shape: tuple[int, int]) -> FloatArray:
+    """Bilinear resize of ``[h, w]`` to ``shape = (H, W)``, half-pixel centres, edges clamped."""
+    h, w = array.shape
+    H, W = int(shape[0]), int(shape[1])
+    if (h, w) == (H, W):
+        return array
+    r0, r1, wr = _linear_weights(h, H)
+    c0, c1, wc = _linear_weights(w, W)
+    rows = array[r0] * (1.0 - wr)[:, None] + array[r1] * wr[:, None]
+    out: FloatArray = rows[:, c0] * (1.0 - wc)[None, :] + rows[:, c1] * wc[None, :]
+    return out
+
+
+def resize_to_gt(pred: NDArray[np.generic], gt_shape: tuple[int, int]) -> FloatArray:
+    """Validated prediction resized to the ground truth's ``(H, W)``."""
+    return resize_bilinear(check_map(pred, "prediction"), gt_shape)
+
+
+def fixation_indices(fixations: NDArray[np.generic], shape: tuple[int, int]) -> IntArray:
+    """Flat pixel indices ``[N]`` of (x, y) points in a ``shape = (H, W)`` frame.
+
+    A point on the far border (x == W or y == H) belongs to the last pixel; points outside
+    [0, W] x [0, H] or non-finite raise, naming the first offending point.
+    """
+    pts = np.asarray(fixations, dtype=np.float64).reshape(-1, 2)
+    H, W = shape
+    x, y = pts[:, 0], pts[:, 1]
+    bad = ~(np.isfinite(x) & np.isfinite(y) & (x >= 0) & (x <= W) & (y >= 0) & (y <= H))
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"fixation {k} at (x={x[k]:.6g}, y={y[k]:.6g}) lies outside the {W}x{H} frame"
+        )
+    cols = np.minimum(np.floor(x).astype(np.int64), W - 1)
+    rows = np.minimum(np.floor(y).astype(np.int64), H - 1)
+    out: IntArray = rows * W + cols
+    return out
+
+
+def rescale_points(points: NDArray[np.generic], from_shape: tuple[int, int],
+                   to_shape: tuple[int, int]) -> FloatArray:
+    """(x, y) points ``[N, 2]`` of a ``from_shape`` frame mapped onto a ``to_shape`` frame."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    scale = np.array([to_shape[1] / from_shape[1], to_shape[0] / from_shape[0]])
+    out: FloatArray = pts * scale
+    return out
+
+
+def _as_distribution(m: FloatArray) -> FloatArray:
+    total = m.sum()
+    if total <= 0.0:  # an all-zero map predicts nothing: the uniform distribution
+        return np.full_like(m, 1.0 / m.size)
+    out: FloatArray = m / total
+    return out
+
+
+def _require_mass(gt: FloatArray) -> None:
+    if gt.sum() <= 0.0:
+        raise ValueError("ground-truth map sums to zero (no attention recorded)")
+
+
+# --------------------------------------------------------------------------- map-based
+
+
+def _cc(p: FloatArray, q: FloatArray) -> float:
+    pc, qc = p - p.mean(), q - q.mean()
+    denom = float(np.sqrt(np.vdot(pc, pc) * np.vdot(qc, qc)))
+    if denom == 0.0:  # a constant map correlates with nothing
+        return 0.0
+    return float(np.clip(np.vdot(pc, qc) / denom, -1.0, 1.0))
+
+
+def _kld(p: FloatArray, q: FloatArray) -> float:
+    P, Q = _as_distribution(p), _as_distribution(q)
+    return float(np.sum(Q * np.log(EPS + Q / (P + EPS))))
+
+
+def _minmax_distribution(m: FloatArray) -> FloatArray:
+    lo, hi = m.min(), m.max()
+    if hi == lo:  # a constant map is the uniform distribution
+        return np.full_like(m, 1.0 / m.size)
+    return _as_distribution((m - lo) / (hi - lo))
+
+
+def _sim(p: FloatArray, q: FloatArray) -> float:
+    return float(np.minimum(_minmax_distribution(p), _minmax_distribution(q)).sum())
+
+
+def _binarise_adaptive(m: FloatArray) -> NDArray[np.bool_]:
+    # Achanta et al. 2009: pixels at or above twice the mean; a constant map selects nothing.
+    if m.max() == m.min():
+        return np.zeros(m.shape, dtype=bool)
+    out: NDArray[np.bool_] = m >= 2.0 * m.mean()
+    return out
+
+
+@dataclass(frozen=True)
+class FScore:
+    """Precision, recall and F-beta of the binarised maps."""
+
+    precision: float
+    recall: float
+    f_beta: float
+
+
+def _f_beta(p: FloatArray, q: FloatArray, beta_squared: float,
+            gt_threshold: float | None) -> FScore:
+    pb = _binarise_adaptive(p)
+    if gt_threshold is None:
+        qb = _binarise_adaptive(q)
+    else:
+        qb = q >= gt_threshold * q.max()
+    hits = float(np.count_nonzero(pb & qb))
+    n_p, n_q = float(np.count_nonzero(pb)), float(np.count_nonzero(qb))
+    precision = hits / n_p if n_p else 0.0
+    recall = hits / n_q if n_q else 0.0
+    denom = beta_squared * precision + recall
+    f = (1.0 + beta_squared) * precision * recall / denom if denom > 0.0 else 0.0
+    return FScore(precision, recall, f)
+
+
+def cc(pred: NDArray[np.generic], gt: NDArray[np.generic]) -> float:
+    """Pearson correlation of P (resized) and Q, in [-1, 1]; 0 when either map is constant."""
+    q = check_map(gt, "ground truth")
+    return _cc(resize_to_gt(pred, q.shape), q)
+
+
+def kld(pred: NDArray[np.generic], gt: NDArray[np.generic]) -> float:
+    """KL(Q || P) in nats, ``sum Q log(eps + Q / (P + eps))`` with both maps summing to 1."""
+    q = check_map(gt, "ground truth")
+    _require_mass(q)
+    return _kld(resize_to_gt(pred, q.shape), q)
+
+
+def sim(pred: NDArray[np.generic], gt: NDArray[np.generic]) -> float:
+    """Histogram intersection ``sum min(P, Q)`` of min-max then sum-normalised maps, in [0, 1]."""
+    q = check_map(gt, "ground truth")
+    return _sim(resize_to_gt(pred, q.shape), q)
+
+
+def f_beta(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: float = 1.0,
+           gt_threshold: float | None = None) -> FScore:
+    """F-beta of P >= 2 mean(P) against Q binarised (Q >= 2 mean(Q), or Q >= t max(Q) for t)."""
+    if beta_squared <= 0.0:
+        raise ValueError(f"beta_squared must be positive, got {beta_squared}")
+    q = check_map(gt, "ground truth")
+    return _f_beta(resize_to_gt(pred, q.shape), q, beta_squared, gt_threshold)
+
+
+def map_metrics(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: float = 1.0,
+                gt_threshold: float | None = None) -> dict[str, float]:
+    """CC, KLD, SIM and F-beta with one validation and one resize; keys as in the JSON output."""
+    q = check_map(gt, "ground truth")
+    _require_mass(q)
+    p = resize_to_gt(pred, q.shape)
+    return {
+        "CC": _cc(p, q),
+        "KLD": _kld(p, q),
+        "SIM": _sim(p, q),
+        "F_beta": _f_beta(p, q, beta_squared, gt_threshold).f_beta,
+    }
+
+
+# --------------------------------------------------------------------------- ROC
+
+
+def roc_auc(positives: NDArray[np.generic], negatives: NDArray[np.generic]) -> float:
+    """Exact area under the ROC curve, ``P(s+ > s-) + 1/2 P(s+ = s-)`` (Mann-Whitney U / K M)."""
+    pos = np.asarray(positives, dtype=np.float64).ravel()
+    neg = np.asarray(negatives, dtype=np.float64).ravel()
+    if pos.size == 0 or neg.size == 0:
+        raise ValueError(f"ROC needs positives and negatives, got {pos.size} and {neg.size}")
+    return float(_u_statistic(pos, neg[None, :])[0]) / (pos.size * neg.size)
+
+
+def _u_statistic(pos: FloatArray, neg: FloatArray) -> FloatArray:
+    """Per row of ``neg [S, M]``: sum over pairs of [s+ > s-] + 1/2 [s+ = s-]; ``pos [K]``."""
+    K = pos.size
+    s = np.sort(pos)
+    lo = np.searchsorted(s, neg, side="left")  # positives strictly below each negative
+    hi = np.searchsorted(s, neg, side="right")  # positives at or below
+    # Positives above a negative: K - hi; tied: hi - lo, counted one half.
+    out: FloatArray = K * neg.shape[1] - 0.5 * (lo.sum(axis=1) + hi.sum(axis=1))
+    return out
+
+
+def _positive_values(p: FloatArray, fixations: NDArray[np.generic]) -> tuple[FloatArray, IntArray]:
+    idx = np.unique(fixation_indices(fixations, (p.shape[0], p.shape[1])))
+    if idx.size == 0:
+        raise ValueError("no fixations")
+    return p.ravel()[idx], idx
+
+
+def auc_judd(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+             shape: tuple[int, int]) -> float:
+    """AUC of the distinct fixated pixels against all other pixels, exact, ties one half."""
+    p = resize_to_gt(pred, shape)
+    pos, idx = _positive_values(p, fixations)
+    if idx.size == p.size:
+        raise ValueError("every pixel is fixated: AUC-Judd has no negatives")
+    mask = np.ones(p.size, dtype=bool)
+    mask[idx] = False
+    return roc_auc(pos, p.ravel()[mask])
+
+
+def auc_borji(pred: NDArray[np.generic], fixations: NDArray[np.generic], shape: tuple[int, int],
+              n_splits: int = 100, seed: int = 0) -> float:
+    """Mean over ``n_splits`` of the exact AUC of the distinct fixated pixels against as many
+    pixels drawn uniformly with replacement (MIT's ``AUC_Borji``), seeded."""
+    p = resize_to_gt(pred, shape)
+    pos, _ = _positive_values(p, fixations)
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, p.size, size=(n_splits, pos.size))
+    u = _u_statistic(pos, p.ravel()[draws])
+    return float(u.mean()) / (pos.size * pos.size)
+
+
+@dataclass(frozen=True)
+class ShuffledAUC:
+    """s-AUC with the provenance of its negatives."""
+
+    value: float
+    n_positives: int  # distinct fixated pixels of this frame
+    n_negatives: int  # negative fixations available (before any sampling)
+    source: str  # where the negatives came from
+    variant: Literal["exact", "sampled"]
+    n_splits: int | None  # sampled variant only
+    seed: int | None  # sampled variant only
+
+
+def auc_shuffled(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+                 negatives: NDArray[np.generic], shape: tuple[int, int],
+                 source: str = "given", variant: Literal["exact", "sampled"] = "exact",
+                 n_splits: int = 100, seed: int = 0) -> ShuffledAUC:
+    """Shuffled AUC: this frame's distinct fixated pixels against ``negatives`` ``[M, 2]``
+    (fixations of other frames, already in this frame's pixels; duplicates kept, since they
+    sample the other frames' fixation density).
+
+    ``variant="exact"`` uses every negative; ``"sampled"`` is MIT's ``AUC_shuffled``: the
+    mean over ``n_splits`` of the AUC against ``min(K, M)`` negatives drawn without
+    replacement, K the number of positives.
+    """
+    p = resize_to_gt(pred, shape)
+    pos, _ = _positive_values(p, fixations)
+    neg = p.ravel()[fixation_indices(negatives, shape)]
+    return shuffled_auc_from_values(pos, neg, source, variant, n_splits, seed)
+
+
+def shuffled_auc_from_values(pos: FloatArray, neg: FloatArray, source: str = "given",
+                             variant: Literal["exact", "sampled"] = "exact", n_splits: int = 100,
+                             seed: int = 0) -> ShuffledAUC:
+    """s-AUC from the map's values at the positives ``[K]`` and the negatives ``[M]``."""
+    if pos.size == 0:
+        raise ValueError("no fixations")
+    if neg.size == 0:
+        raise ValueError(f"s-AUC has no negatives (source: {source})")
+    if variant == "exact":
+        return ShuffledAUC(roc_auc(pos, neg), pos.size, neg.size, source, "exact", None, None)
+    if variant != "sampled":
+        raise ValueError(f"unknown s-AUC variant {variant!r}; expected 'exact' or 'sampled'")
+    rng = np.random.default_rng(seed)
+    k = min(pos.size, neg.size)
+    draws = np.stack([rng.choice(neg.size, size=k, replace=False) for _ in range(n_splits)])
+    value = float(_u_statistic(pos, neg[draws]).mean()) / (pos.size * k)
+    return ShuffledAUC(value, pos.size, neg.size, source, "sampled", n_splits, seed)
+
+
+# --------------------------------------------------------------------------- pointwise
+
+
+def nss(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+        shape: tuple[int, int]) -> float:
+    """Mean of the z-scored P (population std) at every fixation, duplicates counted;
+    0 for a constant map."""
+    p = resize_to_gt(pred, shape)
+    idx = fixation_indices(fixations, shape)
+    if idx.size == 0:
+        raise ValueError("no fixations")
+    sd = p.std()
+    if sd == 0.0:
+        return 0.0
+    return float(((p.ravel()[idx] - p.mean()) / sd).mean())
+
+
+def information_gain(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+                     baseline: NDArray[np.generic], shape: tuple[int, int]) -> float:
+    """Bits per fixation P explains beyond ``baseline`` B (both resized, summing to 1):
+    ``mean_i log2(eps + P(f_i)) - log2(eps + B(f_i))``, every fixation counted."""
+    p = _as_distribution(resize_to_gt(pred, shape))
+    b = _as_distribution(resize_bilinear(check_map(baseline, "baseline map"), shape))
+    idx = fixation_indices(fixations, shape)
+    if idx.size == 0:
+        raise ValueError("no fixations")
+    return float(np.mean(np.log2(EPS + p.ravel()[idx]) - np.log2(EPS + b.ravel()[idx])))
