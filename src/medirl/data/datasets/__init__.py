@@ -1,1 +1,83 @@
-"""Loaders for the published driver-attention datasets."""
+"""Loaders for the published driver-attention datasets, behind one registry.
+
+``open_dataset(name, root, **options)`` returns a :class:`medirl.data.types.Dataset`; every
+loader is configured by its root folder plus a few options (see docs/data.md):
+
+========== ====================================================================
+dreyeve    DR(eye)VE runs 01..74 (videos or unrolled frames)
+bdda       BDD-A {training,validation,test}/camera_videos + gazemap_videos
+dada2000   DADA-2000 {category}/{id}/images, maps, fixation/maps
+eyecar     EyeCar iMotions exports ID{n}Frame.csv (+ user-supplied frames)
+deng2016   Deng et al. 2016 traffic images (one frame per "video", map-only)
+generic    the generic folder format (videos/, fixations.csv, meta.csv)
+synthetic  the generic reader on a folder written by ``medirl data synth``
+========== ====================================================================
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from medirl.data.datasets.base import DatasetFormatError, IndexedDataset, IndexedVideo, LoadReport
+from medirl.data.datasets.bdda import open_bdda
+from medirl.data.datasets.dada2000 import open_dada2000
+from medirl.data.datasets.deng2016 import open_deng2016
+from medirl.data.datasets.dreyeve import open_dreyeve
+from medirl.data.datasets.eyecar import open_eyecar
+from medirl.data.datasets.generic import open_generic
+
+
+def _open_synthetic(root: str | Path, **options: Any) -> IndexedDataset:
+    return open_generic(root, name="synthetic", **options)
+
+
+def _open_generic(root: str | Path, **options: Any) -> IndexedDataset:
+    return open_generic(root, **options)
+
+
+#: name -> opener(root, **options)
+DATASETS: dict[str, Callable[..., IndexedDataset]] = {
+    "dreyeve": open_dreyeve,
+    "bdda": open_bdda,
+    "dada2000": open_dada2000,
+    "eyecar": open_eyecar,
+    "deng2016": open_deng2016,
+    "generic": _open_generic,
+    "synthetic": _open_synthetic,
+}
+
+_SIGNATURES: dict[str, Callable[..., IndexedDataset]] = {**DATASETS, "generic": open_generic, "synthetic": open_generic}
+
+
+def dataset_options(name: str) -> dict[str, Any]:
+    """The options a loader accepts and their defaults."""
+    if name not in DATASETS:
+        raise ValueError(f"unknown dataset {name!r}; expected one of {', '.join(DATASETS)}")
+    params = inspect.signature(_SIGNATURES[name]).parameters
+    return {p.name: p.default for p in params.values() if p.kind is p.KEYWORD_ONLY and p.name != "name"}
+
+
+def open_dataset(name: str, root: str | Path, **options: Any) -> IndexedDataset:
+    """Open dataset ``name`` at ``root``; unknown names or options are errors listing the valid ones."""
+    known = dataset_options(name)
+    unknown = sorted(set(options) - set(known))
+    if unknown:
+        raise ValueError(f"dataset {name!r}: unknown option(s) {', '.join(unknown)}; valid: {', '.join(known) or 'none'}")
+    root = Path(root).expanduser()
+    if not root.exists():
+        raise FileNotFoundError(f"dataset {name!r}: root folder {root} does not exist")
+    return DATASETS[name](root, **options)
+
+
+__all__ = [
+    "DATASETS",
+    "DatasetFormatError",
+    "IndexedDataset",
+    "IndexedVideo",
+    "LoadReport",
+    "dataset_options",
+    "open_dataset",
+]

@@ -1,0 +1,462 @@
+"""Building blocks shared by the loaders: lazy frame readers, an indexed video, a load report.
+
+Every loader turns a dataset's own layout into :class:`IndexedVideo` objects: pixels and
+ground-truth maps are read on demand (one frame at a time, through ``cv2.VideoCapture`` or
+image files), fixations are held per frame (they are small). Whatever a loader drops is
+counted by reason in a :class:`LoadReport`, never dropped silently.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from medirl.data.types import SPLITS, Dataset, Fixation, Frame, FrameMeta, Video
+
+log = logging.getLogger(__name__)
+
+IMAGE_EXTENSIONS: tuple[str, ...] = (".png", ".jpg", ".jpeg", ".bmp")
+VIDEO_EXTENSIONS: tuple[str, ...] = (".mp4", ".avi", ".mov", ".mkv")
+
+
+class DatasetFormatError(ValueError):
+    """A dataset file is missing or malformed; the message names the file and what was expected."""
+
+
+def format_error(path: Path | str, expected: str, got: str | None = None) -> DatasetFormatError:
+    """Build the one error style of the loaders: ``<file>: expected <what>[, got <what>]``."""
+    text = f"{path}: expected {expected}"
+    if got is not None:
+        text += f", got {got}"
+    return DatasetFormatError(text)
+
+
+@dataclass
+class LoadReport:
+    """What a loader excluded (by reason) and corrected (by kind), with example items.
+
+    Items are kept as a set per reason so that iterating a dataset twice counts nothing twice.
+    """
+
+    excluded: dict[str, set[str]] = field(default_factory=dict)
+    corrected: dict[str, int] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
+
+    def exclude(self, reason: str, item: str) -> None:
+        with self._lock:
+            self.excluded.setdefault(reason, set()).add(item)
+
+    def exclude_many(self, reason: str, items: Sequence[str]) -> None:
+        with self._lock:
+            self.excluded.setdefault(reason, set()).update(items)
+
+    def correct(self, kind: str, count: int = 1) -> None:
+        if count:
+            with self._lock:
+                self.corrected[kind] = self.corrected.get(kind, 0) + int(count)
+
+    def note(self, text: str) -> None:
+        with self._lock:
+            if text not in self.notes:
+                self.notes.append(text)
+
+    def counts(self) -> dict[str, int]:
+        """Number of excluded items per reason, sorted by reason."""
+        return {reason: len(items) for reason, items in sorted(self.excluded.items())}
+
+    def to_dict(self, max_examples: int = 20) -> dict[str, Any]:
+        return {
+            "excluded": {
+                reason: {"count": len(items), "examples": sorted(items)[:max_examples]}
+                for reason, items in sorted(self.excluded.items())
+            },
+            "corrected": dict(sorted(self.corrected.items())),
+            "notes": list(self.notes),
+        }
+
+
+# --------------------------------------------------------------------------- readers
+
+
+def _cv2() -> Any:
+    import cv2
+
+    return cv2
+
+
+class VideoFileReader:
+    """Random and sequential access to the frames of one video file, decoded on demand.
+
+    Keeps one ``cv2.VideoCapture`` open; reading ``i`` right after ``i - 1`` (or a little ahead)
+    decodes sequentially, anything else seeks. Frames are returned as decoded (BGR) arrays.
+    """
+
+    _SKIP_AHEAD = 48  # grabbing a few frames is cheaper than a keyframe seek
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise format_error(self.path, "a video file")
+        cv2 = _cv2()
+        cap = cv2.VideoCapture(str(self.path))
+        if not cap.isOpened():
+            raise format_error(self.path, "a video readable by OpenCV", "a file OpenCV cannot open")
+        self.fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.frame_count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+        self.size = (int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)), int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)))
+        cap.release()
+        if self.frame_count <= 0:
+            raise format_error(self.path, "a video with at least one frame", "0 frames")
+        self._cap: Any = None
+        self._next = 0
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return self.frame_count
+
+    def read_bgr(self, index: int) -> np.ndarray:
+        """Decoded frame ``index`` (0-based) as ``[H, W, 3]`` uint8 BGR (or ``[H, W]`` gray)."""
+        if not 0 <= index < self.frame_count:
+            raise IndexError(f"{self.path}: frame {index} out of range [0, {self.frame_count})")
+        cv2 = _cv2()
+        with self._lock:
+            if self._cap is None:
+                self._cap = cv2.VideoCapture(str(self.path))
+                self._next = 0
+            if index < self._next or index - self._next > self._SKIP_AHEAD:
+                self._cap.set(cv2.CAP_PROP_POS_FRAMES, index)
+                self._next = index
+            while self._next < index:
+                self._cap.grab()
+                self._next += 1
+            ok, frame = self._cap.read()
+            self._next = index + 1
+        if not ok or frame is None:
+            raise format_error(self.path, f"a decodable frame {index}", "a read failure (truncated video?)")
+        return np.asarray(frame)
+
+    def read_rgb(self, index: int) -> np.ndarray:
+        frame = self.read_bgr(index)
+        if frame.ndim == 2:
+            return np.repeat(frame[:, :, None], 3, axis=2)
+        return np.ascontiguousarray(frame[:, :, ::-1])
+
+    def read_gray(self, index: int) -> np.ndarray:
+        """Frame ``index`` as ``[H, W]`` float32 (mean over colour channels; maps are gray)."""
+        frame = self.read_bgr(index)
+        if frame.ndim == 3:
+            return frame.astype(np.float32).mean(axis=2)
+        return frame.astype(np.float32)
+
+    def close(self) -> None:
+        with self._lock:
+            if self._cap is not None:
+                self._cap.release()
+                self._cap = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown
+            pass
+
+
+def read_image_rgb(path: Path) -> np.ndarray:
+    """An image file as ``[H, W, 3]`` uint8 RGB."""
+    cv2 = _cv2()
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise format_error(path, "an image readable by OpenCV (png/jpg/bmp)")
+    return np.ascontiguousarray(image[:, :, ::-1])
+
+
+def read_map_image(path: Path) -> np.ndarray:
+    """A saliency-map image as ``[H, W]`` float32 (8 or 16 bit; colour averaged to gray)."""
+    cv2 = _cv2()
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise format_error(path, "a map image readable by OpenCV (png/jpg)")
+    image = np.asarray(image)
+    if image.ndim == 3:
+        image = image[:, :, :3].astype(np.float32).mean(axis=2)
+    return image.astype(np.float32)
+
+
+def image_size(path: Path) -> tuple[int, int]:
+    """``(H, W)`` of an image file (decodes it once; used to validate fixations)."""
+    return read_image_rgb(path).shape[:2]  # type: ignore[return-value]
+
+
+def load_mat_variable(path: Path, variable: str) -> np.ndarray:
+    """One variable of a MATLAB ``.mat`` file (v5 via scipy; v7.3 is HDF5 and needs h5py)."""
+    import scipy.io
+
+    if not Path(path).is_file():
+        raise format_error(path, f"a MATLAB file holding variable {variable!r}")
+    try:
+        data = scipy.io.loadmat(str(path), variable_names=[variable])
+    except NotImplementedError:
+        raise format_error(path, "a MATLAB v5 .mat file", "a v7.3 (HDF5) file; re-save it with -v7") from None
+    except (ValueError, OSError) as exc:
+        raise format_error(path, "a MATLAB .mat file", f"unreadable ({exc})") from None
+    if variable not in data:
+        keys = sorted(k for k in data if not k.startswith("__"))
+        raise format_error(path, f"variable {variable!r}", f"variables {keys}")
+    return np.asarray(data[variable])
+
+
+def points_from_binary_map(binary: np.ndarray) -> np.ndarray:
+    """Fixation points ``[N, 2]`` (x, y) at the centres of the non-zero pixels of a binary map.
+
+    Pixel (i, j) covers [j, j+1) x [i, i+1), so its centre is (j + 0.5, i + 0.5). Rows are in
+    raster order (the order of fixations is unknown in binary maps).
+    """
+    rows, cols = np.nonzero(np.asarray(binary))
+    return np.stack([cols + 0.5, rows + 0.5], axis=1).astype(np.float64)
+
+
+def numbered_files(folder: Path, extensions: Sequence[str] = IMAGE_EXTENSIONS) -> dict[int, Path]:
+    """Files named by an integer stem (``000012.png``) in ``folder``, keyed by that integer.
+
+    Two files with the same number (``0001.png`` and ``0001.jpg``) are an error.
+    """
+    out: dict[int, Path] = {}
+    for path in sorted(folder.iterdir()):
+        if path.suffix.lower() not in extensions or not path.stem.isdigit():
+            continue
+        number = int(path.stem)
+        if number in out:
+            raise format_error(folder, "one file per frame number", f"both {out[number].name} and {path.name}")
+        out[number] = path
+    return out
+
+
+def contiguous_files(folder: Path, first: int, extensions: Sequence[str] = IMAGE_EXTENSIONS) -> list[Path]:
+    """Numbered files ``first, first+1, ...`` without gaps (error names the missing numbers)."""
+    files = numbered_files(folder, extensions)
+    if not files:
+        raise format_error(folder, f"numbered frame files ({'/'.join(extensions)}) starting at {first}", "none")
+    numbers = sorted(files)
+    expected = list(range(first, first + len(numbers)))
+    if numbers != expected:
+        missing = sorted(set(range(first, max(numbers) + 1)) - set(numbers))[:10]
+        raise format_error(
+            folder, f"consecutive frame numbers starting at {first}",
+            f"numbers {numbers[0]}..{numbers[-1]} with {missing or 'extra'} missing/unexpected",
+        )
+    return [files[n] for n in numbers]
+
+
+# --------------------------------------------------------------------------- indexed video
+
+ImageReader = Callable[[int], np.ndarray]
+MapReader = Callable[[int], "np.ndarray | None"]
+
+
+def keep_inside(
+    fixations: Mapping[int, list[Fixation]], size: tuple[int, int] | None, report: LoadReport, video: str
+) -> dict[int, list[Fixation]]:
+    """Drop fixations outside the frame ``size = (H, W)``, counting them in ``report``."""
+    if size is None:
+        return dict(fixations)
+    height, width = size
+    out: dict[int, list[Fixation]] = {}
+    for index, fixes in fixations.items():
+        inside = [f for f in fixes if 0.0 <= f.x < width and 0.0 <= f.y < height]
+        for k, f in enumerate(fixes):
+            if not (0.0 <= f.x < width and 0.0 <= f.y < height):
+                report.exclude("fixation_outside_frame", f"{video}:{index}:{f.observer}:{k}")
+        if inside:
+            out[index] = inside
+    return out
+
+
+class IndexedVideo(Video):
+    """A video assembled from readers: pixels and maps on demand, fixations indexed by frame.
+
+    ``frames()`` without indices yields the usable frames only: with ``skip_blank_maps`` a frame
+    whose ground-truth map is missing or all zero is skipped and counted in ``report``
+    (``frame(i)`` still returns it when asked for explicitly, with ``gt_map`` as read).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        fps: float,
+        n_frames: int,
+        meta: FrameMeta,
+        *,
+        report: LoadReport,
+        images: ImageReader | None = None,
+        maps: MapReader | None = None,
+        fixations: Mapping[int, list[Fixation]] | None = None,
+        frame_meta: Mapping[int, Mapping[str, Any]] | None = None,
+        scanpaths: dict[str, list[tuple[int, Fixation]]] | None = None,
+        has_scanpaths: bool = True,
+        skip_blank_maps: bool = False,
+        size: tuple[int, int] | None = None,
+    ) -> None:
+        if n_frames <= 0:
+            raise DatasetFormatError(f"video {name!r}: no frames")
+        if fps <= 0:
+            raise DatasetFormatError(f"video {name!r}: frame rate must be positive, got {fps}")
+        self.name = name
+        self.fps = float(fps)
+        self.meta = meta
+        self.report = report
+        self.size = size
+        self._n = int(n_frames)
+        self._images = images
+        self._maps = maps
+        self._fixations = {int(k): list(v) for k, v in (fixations or {}).items()}
+        self._frame_meta = {int(k): dict(v) for k, v in (frame_meta or {}).items()}
+        self._scanpaths = scanpaths
+        self._has_scanpaths = has_scanpaths
+        self.skip_blank_maps = skip_blank_maps
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def has_scanpaths(self) -> bool:
+        return self._has_scanpaths
+
+    @property
+    def has_images(self) -> bool:
+        return self._images is not None
+
+    @property
+    def has_maps(self) -> bool:
+        return self._maps is not None
+
+    def fixations_of(self, index: int) -> list[Fixation]:
+        """Fixations on frame ``index`` without decoding anything."""
+        return list(self._fixations.get(index, ()))
+
+    def fixation_count(self) -> int:
+        return sum(len(v) for v in self._fixations.values())
+
+    def observers(self) -> set[str]:
+        return {f.observer for fixes in self._fixations.values() for f in fixes}
+
+    def meta_of(self, index: int) -> FrameMeta:
+        """The video metadata with this frame's overrides (task, speed, annotation, ...)."""
+        override = self._frame_meta.get(index)
+        if not override:
+            return replace(self.meta, extra=dict(self.meta.extra))
+        extra = dict(self.meta.extra)
+        extra.update(override.get("extra", {}))
+        fields = {k: v for k, v in override.items() if k != "extra"}
+        return replace(self.meta, extra=extra, **fields)
+
+    def frame(self, index: int, load_image: bool = True, load_map: bool = True) -> Frame:
+        if not 0 <= index < self._n:
+            raise IndexError(f"video {self.name!r}: frame {index} out of range [0, {self._n})")
+        image = self._images(index) if (load_image and self._images is not None) else None
+        gt_map = self._maps(index) if (load_map and self._maps is not None) else None
+        return Frame(
+            video=self.name, index=index, timestamp=index / self.fps, image=image,
+            fixations=self.fixations_of(index), gt_map=gt_map, meta=self.meta_of(index),
+        )
+
+    def frames(
+        self, indices: Sequence[int] | None = None, load_image: bool = True, load_map: bool = True
+    ) -> Iterator[Frame]:
+        explicit = indices is not None
+        for index in range(self._n) if indices is None else indices:
+            frame = self.frame(index, load_image=load_image, load_map=load_map)
+            if not explicit and self.skip_blank_maps and load_map and self._maps is not None:
+                if frame.gt_map is None:
+                    self.report.exclude("frame_without_gt_map", f"{self.name}:{index}")
+                    continue
+                if not np.any(frame.gt_map > 0):
+                    self.report.exclude("blank_gt_map", f"{self.name}:{index}")
+                    continue
+            yield frame
+
+    def scanpaths(self) -> dict[str, list[tuple[int, Fixation]]]:
+        if not self._has_scanpaths:
+            return {}
+        if self._scanpaths is not None:
+            return {k: list(v) for k, v in self._scanpaths.items()}
+        out: dict[str, list[tuple[int, Fixation]]] = {}
+        for index in sorted(self._fixations):
+            for fix in self._fixations[index]:
+                out.setdefault(fix.observer, []).append((index, fix))
+        return out
+
+
+# --------------------------------------------------------------------------- indexed dataset
+
+
+@dataclass
+class VideoEntry:
+    """What a dataset knows about one video before opening it."""
+
+    name: str
+    open: Callable[[], Video]
+    split: str | None = None  # dataset-defined split, None = computed
+    task: str | None = None  # for the paper's per-task split rule
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class IndexedDataset(Dataset):
+    """A dataset from a table of :class:`VideoEntry`; splits resolved once by :mod:`medirl.data.splits`."""
+
+    def __init__(
+        self,
+        name: str,
+        root: Path,
+        entries: Sequence[VideoEntry],
+        report: LoadReport,
+        *,
+        split_seed: int = 0,
+        split_rule: str = "paper",
+        split_fractions: tuple[float, float, float] = (0.7, 0.1, 0.2),
+        options: Mapping[str, Any] | None = None,
+    ) -> None:
+        from medirl.data.splits import resolve_splits
+
+        self.name = name
+        self.root = Path(root)
+        self.report = report
+        self.options = dict(options or {})
+        names = [e.name for e in entries]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise DatasetFormatError(f"{self.root}: video names must be unique, found {duplicates[:5]} twice")
+        self._entries = {e.name: e for e in sorted(entries, key=lambda e: e.name)}
+        self.splits = resolve_splits(
+            {e.name: e.split for e in entries}, {e.name: e.task for e in entries},
+            seed=split_seed, rule=split_rule, fractions=split_fractions,
+        )
+
+    def video_names(self, split: str | None = None) -> list[str]:
+        if split is not None and split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; expected one of {', '.join(SPLITS)}")
+        return [n for n in self._entries if split is None or self.splits[n] == split]
+
+    def video(self, name: str) -> Video:
+        entry = self._entries.get(name)
+        if entry is None:
+            known = ", ".join(list(self._entries)[:8])
+            raise KeyError(f"{self.name} at {self.root}: no video {name!r} (known: {known}{', ...' if len(self._entries) > 8 else ''})")
+        return entry.open()
+
+    def split_of(self, name: str) -> str:
+        if name not in self.splits:
+            raise KeyError(f"{self.name}: video {name!r} is in no split")
+        return self.splits[name]
+
+    def entry(self, name: str) -> VideoEntry:
+        return self._entries[name]
+
+    def __len__(self) -> int:
+        return len(self._entries)

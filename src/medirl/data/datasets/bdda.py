@@ -1,0 +1,135 @@
+"""BDD-A (Xia et al., ACCV 2018): in-lab gaze maps over Berkeley DeepDrive clips.
+
+::
+
+    ROOT/{training,validation,test}/camera_videos/{id}.mp4           1280x720, 30 fps
+    ROOT/{training,validation,test}/gazemap_videos/{id}_pure_hm.mp4  1024x768, 29 fps
+    ROOT/{split}/<speed_folder>/{id}.csv  (optional)  columns frame,speed (m/s, 29 fps)
+
+The gaze-map frames are aligned to camera frames by timestamp (the two videos run at
+different rates: camera frame i at t = i / 30 s pairs with map frame round(t * 29)), and only
+the central rows 96:672 of a 768-row map correspond to the camera frame (the map video is
+letter-boxed). Videos without a map video are skipped and reported; camera frames past the end
+of the map video, or with a blank map, are skipped and reported when iterating.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from medirl.data.datasets.base import (
+    DatasetFormatError,
+    IndexedDataset,
+    IndexedVideo,
+    LoadReport,
+    VideoEntry,
+    VideoFileReader,
+    format_error,
+)
+from medirl.data.datasets.tables import column_as_float, column_as_int, read_table
+from medirl.data.types import FrameMeta
+
+SPLIT_FOLDERS: dict[str, str] = {"training": "train", "validation": "val", "test": "test"}
+CAMERA_FPS = 30.0
+GAZE_FPS = 29.0
+MAP_ROWS = (96, 672)  # of 768: the part of the map that covers the camera frame
+MAP_HEIGHT = 768
+MS_TO_KMH = 3.6
+
+
+def aligned_index(camera_index: int, camera_fps: float, other_fps: float) -> int:
+    """Index in a stream at ``other_fps`` nearest in time to camera frame ``camera_index``."""
+    return int(np.floor(camera_index / camera_fps * other_fps + 0.5))
+
+
+def crop_map(gaze_map: np.ndarray) -> np.ndarray:
+    """Rows 96:672 of a 768-row map (scaled proportionally for other heights)."""
+    height = gaze_map.shape[0]
+    top = int(round(MAP_ROWS[0] * height / MAP_HEIGHT))
+    bottom = int(round(MAP_ROWS[1] * height / MAP_HEIGHT))
+    return gaze_map[top:bottom]
+
+
+def _read_speed(path: Path) -> dict[int, float]:
+    table = read_table(path, ("frame", "speed"), allow_extra=True)
+    frames = column_as_int(table, "frame", path)
+    speed = column_as_float(table, "speed", path)
+    return {int(f): float(s) * MS_TO_KMH for f, s in zip(frames, speed, strict=True) if np.isfinite(s)}
+
+
+class _ClipOpener:
+    def __init__(
+        self, name: str, camera: Path, gaze: Path, speed: Path | None, camera_fps: float | None,
+        gaze_fps: float | None, speed_fps: float, report: LoadReport,
+    ) -> None:
+        self.name, self.camera, self.gaze, self.speed = name, camera, gaze, speed
+        self.camera_fps, self.gaze_fps, self.speed_fps, self.report = camera_fps, gaze_fps, speed_fps, report
+
+    def __call__(self) -> IndexedVideo:
+        camera, gaze = VideoFileReader(self.camera), VideoFileReader(self.gaze)
+        cam_fps = self.camera_fps or camera.fps or CAMERA_FPS
+        map_fps = self.gaze_fps or gaze.fps or GAZE_FPS
+        n_maps = len(gaze)
+
+        def maps(index: int) -> np.ndarray | None:
+            j = aligned_index(index, cam_fps, map_fps)
+            if j >= n_maps:
+                return None
+            return np.ascontiguousarray(crop_map(gaze.read_gray(j)))
+
+        frame_meta: dict[int, dict[str, float]] = {}
+        if self.speed is not None:
+            speed = _read_speed(self.speed)
+            for i in range(len(camera)):
+                s = speed.get(aligned_index(i, cam_fps, self.speed_fps))
+                if s is not None:
+                    frame_meta[i] = {"speed_kmh": s}
+        return IndexedVideo(
+            self.name, cam_fps, len(camera), FrameMeta(extra={"gaze_fps": map_fps}), report=self.report,
+            images=camera.read_rgb, maps=maps, frame_meta=frame_meta, has_scanpaths=False,
+            skip_blank_maps=True, size=camera.size,
+        )
+
+
+def open_bdda(
+    root: str | Path,
+    *,
+    camera_fps: float | None = None,
+    gaze_fps: float | None = None,
+    speed_folder: str = "speed",
+    speed_fps: float = GAZE_FPS,
+    split_seed: int = 0,
+    split_rule: str = "paper",
+) -> IndexedDataset:
+    """Open BDD-A at ``root``; frame rates default to each file's own (30 and 29 fps as published)."""
+    root = Path(root)
+    present = [f for f in SPLIT_FOLDERS if (root / f).is_dir()]
+    if not present:
+        raise format_error(root, f"split folders {', '.join(SPLIT_FOLDERS)} with camera_videos/ and gazemap_videos/", "none")
+    report = LoadReport()
+    entries: list[VideoEntry] = []
+    seen: dict[str, str] = {}
+    for folder in present:
+        cam_dir, gaze_dir = root / folder / "camera_videos", root / folder / "gazemap_videos"
+        if not cam_dir.is_dir():
+            raise format_error(cam_dir, "camera videos {id}.mp4")
+        for camera in sorted(cam_dir.glob("*.mp4")):
+            name = camera.stem
+            if name in seen:
+                raise DatasetFormatError(f"{camera}: video id {name} also in {seen[name]}")
+            seen[name] = folder
+            gaze = gaze_dir / f"{name}_pure_hm.mp4"
+            if not gaze.is_file():
+                report.exclude("missing_gaze_map_video", f"{folder}/{name}")
+                continue
+            speed = root / folder / speed_folder / f"{name}.csv"
+            entries.append(VideoEntry(
+                name=name, split=SPLIT_FOLDERS[folder],
+                open=_ClipOpener(name, camera, gaze, speed if speed.is_file() else None, camera_fps, gaze_fps, speed_fps, report),
+            ))
+    return IndexedDataset(
+        "bdda", root, entries, report, split_seed=split_seed, split_rule=split_rule,
+        options={"camera_fps": camera_fps, "gaze_fps": gaze_fps, "speed_folder": speed_folder},
+    )

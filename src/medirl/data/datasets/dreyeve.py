@@ -1,0 +1,205 @@
+"""DR(eye)VE (Palazzi et al., TPAMI 2018): 74 runs of 7500 frames at 25 fps, 1920x1080.
+
+::
+
+    ROOT/dr(eye)ve_design.txt        tab, no header: run, light, weather, landscape, driver, set
+    ROOT/01/video_garmin.avi         the scene camera
+    ROOT/01/video_saliency.avi       ground-truth maps, synchronised with the garmin video
+    ROOT/01/speed_course_coord.txt   tab, no header: frame, speed km/h, course, lat, lon
+    ROOT/01/<gaze_table>             optional, space separated with header
+                                     frame_gar X_gar Y_gar event_type loc (X/Y 1-based)
+  or, already unrolled:
+    ROOT/01/frames/%06d.jpg + ROOT/01/saliency_fix/%06d.png   (0-based, frame i pairs with map i)
+
+Split: the design file's ``set`` column, else runs 1-37 train and 38-74 test; ``val_fraction``
+of the train runs (seeded) become val, since the dataset defines no validation set. Frames whose
+map is blank are skipped and reported; gaze rows other than fixations in the scene are dropped
+and counted; frame_gar is clipped to the video's range (counted as a correction).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from medirl.data.datasets.base import (
+    IndexedDataset,
+    IndexedVideo,
+    LoadReport,
+    VideoEntry,
+    VideoFileReader,
+    contiguous_files,
+    format_error,
+    image_size,
+    keep_inside,
+    read_image_rgb,
+    read_map_image,
+)
+from medirl.data.splits import carve_validation
+from medirl.data.types import Fixation, FrameMeta
+
+FPS = 25.0
+FRAMES_PER_RUN = 7500
+DESIGN_FILE = "dr(eye)ve_design.txt"
+GAZE_COLUMNS = ("frame_gar", "X_gar", "Y_gar", "event_type", "loc")
+
+
+def _read_design(root: Path) -> dict[str, dict[str, str]]:
+    path = root / DESIGN_FILE
+    if not path.is_file():
+        return {}
+    out: dict[str, dict[str, str]] = {}
+    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        cells = [c.strip() for c in line.split("\t")]
+        if len(cells) < 6 or not cells[0].isdigit():
+            raise format_error(f"{path}, line {lineno}", "6 tab-separated fields: run, light, weather, landscape, driver, set", repr(line))
+        out[f"{int(cells[0]):02d}"] = dict(zip(("run", "light", "weather", "landscape", "driver", "set"), cells[:6], strict=True))
+    return out
+
+
+def _read_speed(path: Path) -> dict[int, float]:
+    if not path.is_file():
+        return {}
+    out: dict[int, float] = {}
+    for lineno, line in enumerate(path.read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        cells = line.split("\t")
+        try:
+            frame, speed = int(float(cells[0])), float(cells[1])
+        except (ValueError, IndexError):
+            raise format_error(f"{path}, line {lineno}", "tab-separated frame, speed (km/h), course, lat, lon", repr(line)) from None
+        if np.isfinite(speed):
+            out[frame] = speed
+    return out
+
+
+def read_gaze_table(path: Path, n_frames: int, observer: str, run: str, report: LoadReport) -> dict[int, list[Fixation]]:
+    """Fixations in scene coordinates from a per-run gaze table (see module doc).
+
+    Keeps rows with ``event_type == Fixation`` and ``loc == Scene``; X/Y are 1-based (MATLAB)
+    pixel coordinates, so pixel k's centre k becomes k - 0.5 in our 0-based continuous frame.
+    """
+    try:
+        table = pd.read_csv(path, sep=r"\s+", dtype={"event_type": str, "loc": str})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise format_error(path, f"a space-separated table with header {' '.join(GAZE_COLUMNS)}", str(exc)) from None
+    missing = [c for c in GAZE_COLUMNS if c not in table.columns]
+    if missing:
+        raise format_error(path, f"columns {' '.join(GAZE_COLUMNS)}", f"header {' '.join(map(str, table.columns))}")
+    frame = pd.to_numeric(table["frame_gar"], errors="coerce").to_numpy(dtype=np.float64)
+    x = pd.to_numeric(table["X_gar"], errors="coerce").to_numpy(dtype=np.float64)
+    y = pd.to_numeric(table["Y_gar"], errors="coerce").to_numpy(dtype=np.float64)
+    event = table["event_type"].fillna("").str.strip().str.lower().to_numpy()
+    loc = table["loc"].fillna("").str.strip().str.lower().to_numpy()
+    rows = np.arange(len(table)) + 2
+    keep = np.ones(len(table), dtype=bool)
+    for reason, bad in (
+        ("gaze_not_fixation", event != "fixation"),
+        ("gaze_not_in_scene", (event == "fixation") & (loc != "scene")),
+        ("gaze_missing_value", (event == "fixation") & (loc == "scene") & ~(np.isfinite(frame) & np.isfinite(x) & np.isfinite(y))),
+    ):
+        report.exclude_many(reason, [f"{run}:{path.name}:{r}" for r in rows[keep & bad]])
+        keep &= ~bad
+    frames = np.round(frame[keep]).astype(np.int64)
+    clipped = np.clip(frames, 0, n_frames - 1)
+    report.correct("gaze_frame_clipped", int(np.sum(clipped != frames)))
+    out: dict[int, list[Fixation]] = {}
+    for f, xx, yy in zip(clipped, x[keep] - 0.5, y[keep] - 0.5, strict=True):
+        out.setdefault(int(f), []).append(Fixation(observer=observer, x=float(xx), y=float(yy), onset=int(f) / FPS))
+    return out
+
+
+class _RunOpener:
+    def __init__(self, run_dir: Path, design: dict[str, str], gaze_table: str, report: LoadReport) -> None:
+        self.run_dir, self.design, self.gaze_table, self.report = run_dir, design, gaze_table, report
+
+    def __call__(self) -> IndexedVideo:
+        run, d = self.run_dir.name, self.run_dir
+        images: Any
+        maps: Any
+        if (d / "video_garmin.avi").is_file():
+            if not (d / "video_saliency.avi").is_file():
+                raise format_error(d / "video_saliency.avi", "the ground-truth map video next to video_garmin.avi")
+            garmin, saliency = VideoFileReader(d / "video_garmin.avi"), VideoFileReader(d / "video_saliency.avi")
+            n_frames, size, fps = len(garmin), garmin.size, garmin.fps or FPS
+            if len(saliency) != n_frames:
+                self.report.note(f"run {run}: {len(garmin)} garmin frames but {len(saliency)} saliency frames; using the shorter")
+                n_frames = min(n_frames, len(saliency))
+            images, maps = garmin.read_rgb, saliency.read_gray
+        elif (d / "frames").is_dir():
+            frame_files = contiguous_files(d / "frames", 0, (".jpg", ".jpeg", ".png"))
+            map_dir = d / "saliency_fix"
+            if not map_dir.is_dir():
+                raise format_error(map_dir, "unrolled maps saliency_fix/%06d.png next to frames/")
+            map_files = contiguous_files(map_dir, 0, (".png", ".jpg"))
+            if len(map_files) != len(frame_files):
+                self.report.note(f"run {run}: {len(frame_files)} frames but {len(map_files)} maps; using the shorter")
+            n_frames, size, fps = min(len(frame_files), len(map_files)), image_size(frame_files[0]), FPS
+
+            def images(i: int) -> np.ndarray:
+                return read_image_rgb(frame_files[i])
+
+            def maps(i: int) -> np.ndarray:
+                return read_map_image(map_files[i])
+        else:
+            raise format_error(d, "video_garmin.avi + video_saliency.avi, or frames/%06d.jpg + saliency_fix/%06d.png")
+        observer = self.design.get("driver") or "driver"
+        fixations: dict[int, list[Fixation]] = {}
+        gaze_path = d / self.gaze_table
+        if gaze_path.is_file():
+            fixations = read_gaze_table(gaze_path, n_frames, observer, run, self.report)
+        speed = _read_speed(d / "speed_course_coord.txt")
+        if not speed:
+            self.report.note(f"run {run}: no speed_course_coord.txt, speed unknown")
+        meta = FrameMeta(
+            time_of_day=self.design.get("light"), weather=self.design.get("weather"), scene=self.design.get("landscape"),
+            extra={"driver": observer, "run": int(run)},
+        )
+        return IndexedVideo(
+            run, fps, n_frames, meta, report=self.report, images=images, maps=maps,
+            fixations=keep_inside(fixations, size, self.report, run),
+            frame_meta={f: {"speed_kmh": s} for f, s in speed.items() if 0 <= f < n_frames},
+            skip_blank_maps=True, size=size,
+        )
+
+
+def open_dreyeve(
+    root: str | Path,
+    *,
+    gaze_table: str = "gaze_garmin.txt",
+    val_fraction: float = 0.1,
+    split_seed: int = 0,
+    split_rule: str = "paper",
+) -> IndexedDataset:
+    """Open DR(eye)VE at ``root`` (runs ``01``..``74``, any subset present)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise format_error(root, "the DR(eye)VE folder with runs 01..74")
+    design = _read_design(root)
+    report = LoadReport()
+    if not design:
+        report.note(f"no {DESIGN_FILE}: split by run number (1-37 train, 38-74 test), no weather/light/landscape")
+    runs = sorted(p for p in root.iterdir() if p.is_dir() and p.name.isdigit() and 1 <= int(p.name) <= 74)
+    if not runs:
+        raise format_error(root, "run folders 01..74", "none")
+    splits: dict[str, str] = {}
+    for run_dir in runs:
+        d = design.get(run_dir.name, {})
+        declared = d.get("set", "").lower()
+        splits[run_dir.name] = declared if declared in ("train", "test") else ("train" if int(run_dir.name) <= 37 else "test")
+    for name in carve_validation([n for n, s in splits.items() if s == "train"], val_fraction, split_seed):
+        splits[name] = "val"
+    entries = [
+        VideoEntry(name=r.name, open=_RunOpener(r, design.get(r.name, {}), gaze_table, report), split=splits[r.name])
+        for r in runs
+    ]
+    return IndexedDataset(
+        "dreyeve", root, entries, report, split_seed=split_seed, split_rule=split_rule,
+        options={"gaze_table": gaze_table, "val_fraction": val_fraction, "split_seed": split_seed},
+    )

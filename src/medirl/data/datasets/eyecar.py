@@ -1,0 +1,236 @@
+"""EyeCar (Baee et al., ICCV 2021, the MEDIRL authors' release): iMotions exports per participant.
+
+::
+
+    ROOT/ID{n}Frame.csv   header "",frame,stimulusName,pupilLeft,pupilRight,DistanceLeft,
+                          DistanceRight,GazeX,GazeY,FixationSeq,FixationDuration
+    <frames>/<stimulus>/  optional, user-supplied: numbered images, or <frames>/<stimulus>.mp4|.avi
+
+Rows are 15 per second of video; gaze is in screen pixels (1920x1080 by default); ``NA`` marks
+empty cells and most rows are all-NA padding (dropped, counted). ``FixationSeq`` is the fixation
+index and ``FixationDuration`` its duration in ms; a row straddling two fixations carries a
+fractional weighted value and belongs to neither (counted). A fixation is placed at the mean gaze
+of its rows and appears on every frame its rows cover. Two files with identical bytes are
+reported as duplicates and only the first (by name) is read.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from medirl.data.datasets.base import (
+    VIDEO_EXTENSIONS,
+    DatasetFormatError,
+    IndexedDataset,
+    IndexedVideo,
+    LoadReport,
+    VideoEntry,
+    VideoFileReader,
+    contiguous_files,
+    format_error,
+    image_size,
+    keep_inside,
+    numbered_files,
+    read_image_rgb,
+)
+from medirl.data.types import Fixation, FrameMeta
+
+ROWS_PER_SECOND = 15.0
+SCREEN_SIZE = (1920, 1080)  # (width, height) pixels
+COLUMNS = (
+    "frame", "stimulusName", "pupilLeft", "pupilRight", "DistanceLeft", "DistanceRight",
+    "GazeX", "GazeY", "FixationSeq", "FixationDuration",
+)
+_WEATHER = {"rain": "rain", "sunny": "sunny", "snow": "snow", "fog": "fog", "cloudy": "cloudy"}
+_SCENE = {"high": "highway", "town": "town", "city": "city", "rural": "rural"}
+
+
+def stimulus_meta(stimulus: str) -> FrameMeta:
+    """Labels from a stimulus name like ``Day_Rain_High_1`` (None where a part is not recognised)."""
+    parts = [p.lower() for p in stimulus.split("_")]
+    light = parts[0] if parts and parts[0] in ("day", "night", "dusk", "dawn") else None
+    weather = next((_WEATHER[p] for p in parts if p in _WEATHER), None)
+    scene = next((_SCENE[p] for p in parts if p in _SCENE), None)
+    return FrameMeta(time_of_day=light, weather=weather, scene=scene, extra={"stimulus": stimulus})
+
+
+def file_digest(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
+    """The non-padding rows of one export, with columns observer, stimulus, row (0-based per stimulus)."""
+    table = pd.read_csv(path, na_values=["NA"], keep_default_na=False, dtype={"stimulusName": str})
+    table.columns = [str(c).strip() for c in table.columns]
+    missing = [c for c in COLUMNS if c not in table.columns]
+    if missing:
+        raise format_error(path, f"an iMotions export with columns {','.join(COLUMNS)}", f"missing {','.join(missing)}")
+    observer = path.name[: -len("Frame.csv")] if path.name.endswith("Frame.csv") else path.stem
+    data = table[list(COLUMNS)]
+    padding = data.isna().all(axis=1).to_numpy() | (data["stimulusName"].fillna("").str.strip() == "").to_numpy()
+    report.correct("na_padding_rows_dropped", int(padding.sum()))
+    table = table.loc[~padding].copy()
+    for column in ("frame", "GazeX", "GazeY", "FixationSeq", "FixationDuration"):
+        values = pd.to_numeric(table[column], errors="coerce")
+        bad = values.isna() & table[column].notna()
+        if bad.any():
+            k = int(np.flatnonzero(bad.to_numpy())[0])
+            raise format_error(f"{path}, line {int(table.index[k]) + 2}", f"a number or NA in column {column}", repr(table[column].iloc[k]))
+        table[column] = values
+    if table["frame"].isna().any():
+        k = int(np.flatnonzero(table["frame"].isna().to_numpy())[0])
+        raise format_error(f"{path}, line {int(table.index[k]) + 2}", "a frame number on a row with a stimulus")
+    table["stimulus"] = table["stimulusName"].str.strip()
+    table["observer"] = observer
+    table["row"] = (table["frame"] - table.groupby("stimulus")["frame"].transform("min")).astype(np.int64)
+    return table[["observer", "stimulus", "row", "GazeX", "GazeY", "FixationSeq", "FixationDuration"]]
+
+
+def fixations_from_rows(
+    rows: pd.DataFrame, report: LoadReport
+) -> list[tuple[str, int, int, float, float, float | None]]:
+    """Fixations of one stimulus: ``(observer, first row, last row, x, y, duration s)`` in screen px.
+
+    Rows with an integer ``FixationSeq`` make up that fixation; fractional ones straddle two and
+    are counted (``straddling_rows``); fixation rows without gaze are counted (``fixation_rows_without_gaze``).
+    """
+    out: list[tuple[str, int, int, float, float, float | None]] = []
+    seq = rows["FixationSeq"].to_numpy(dtype=np.float64)
+    is_fix = np.isfinite(seq)
+    integer = is_fix & (seq == np.round(seq))
+    report.correct("straddling_rows", int(np.sum(is_fix & ~integer)))
+    fix_rows = rows.loc[integer]
+    no_gaze = fix_rows["GazeX"].isna() | fix_rows["GazeY"].isna()
+    report.correct("fixation_rows_without_gaze", int(no_gaze.sum()))
+    for (observer, _seq), group in fix_rows.loc[~no_gaze].groupby(["observer", "FixationSeq"], sort=False):
+        durations = group["FixationDuration"].dropna()
+        duration = float(durations.mode().iloc[0]) / 1000.0 if len(durations) else None
+        out.append((
+            str(observer), int(group["row"].min()), int(group["row"].max()),
+            float(group["GazeX"].mean()), float(group["GazeY"].mean()), duration,
+        ))
+    return sorted(out, key=lambda f: (f[0], f[1]))
+
+
+class _StimulusOpener:
+    def __init__(self, parent: _EyeCarParts, stimulus: str) -> None:
+        self.parent, self.stimulus = parent, stimulus
+
+    def __call__(self) -> IndexedVideo:
+        return self.parent.open_video(self.stimulus)
+
+
+class _EyeCarParts:
+    def __init__(
+        self, root: Path, frames: Path | None, fps: float, screen: tuple[int, int],
+        video_rect: tuple[float, float, float, float] | None, report: LoadReport,
+    ) -> None:
+        self.root, self.frames, self.fps, self.screen, self.report = root, frames, fps, screen, report
+        self.video_rect = video_rect or (0.0, 0.0, float(screen[0]), float(screen[1]))
+        files = sorted(p for p in root.glob("*Frame.csv") if p.is_file())
+        if not files:
+            raise format_error(root, "iMotions exports ID{n}Frame.csv", "none")
+        digests: dict[str, Path] = {}
+        tables = []
+        for path in files:
+            digest = file_digest(path)
+            if digest in digests:
+                report.exclude("duplicate_file", f"{path.name} (same bytes as {digests[digest].name})")
+                continue
+            digests[digest] = path
+            tables.append(read_participant(path, report))
+        rows = pd.concat(tables, ignore_index=True)
+        self.rows = {str(s): g for s, g in rows.groupby("stimulus", sort=True)}
+
+    def _frame_source(self, stimulus: str) -> tuple[Any, int, float, tuple[int, int]] | None:
+        if self.frames is None:
+            return None
+        folder = self.frames / stimulus
+        if folder.is_dir():
+            files = contiguous_files(folder, min(numbered_files(folder) or {0: folder}))
+
+            def images(i: int) -> np.ndarray:
+                return read_image_rgb(files[i])
+
+            return images, len(files), self.fps, image_size(files[0])
+        for suffix in VIDEO_EXTENSIONS:
+            path = self.frames / f"{stimulus}{suffix}"
+            if path.is_file():
+                reader = VideoFileReader(path)
+                return reader.read_rgb, len(reader), reader.fps or self.fps, reader.size
+        self.report.exclude("stimulus_without_frames", stimulus)
+        return None
+
+    def open_video(self, stimulus: str) -> IndexedVideo:
+        rows = self.rows[stimulus]
+        n_rows = int(rows["row"].max()) + 1
+        source = self._frame_source(stimulus)
+        if source is None:
+            images, fps = None, ROWS_PER_SECOND
+            size = (int(self.video_rect[3]), int(self.video_rect[2]))
+            n_frames = n_rows
+        else:
+            images, n_frames, fps, size = source
+        x0, y0, w, h = self.video_rect
+        sx, sy = size[1] / w, size[0] / h
+        fixations: dict[int, list[Fixation]] = {}
+        scanpaths: dict[str, list[tuple[int, Fixation]]] = {}
+        for observer, first, last, gx, gy, duration in fixations_from_rows(rows, self.report):
+            onset = first / ROWS_PER_SECOND
+            fix = Fixation(observer=observer, x=(gx - x0) * sx, y=(gy - y0) * sy, onset=onset, duration=duration)
+            start = int(np.floor(onset * fps + 1e-9))
+            stop = int(np.floor((last + 1) / ROWS_PER_SECOND * fps - 1e-9))
+            covered = [i for i in range(start, max(start, stop) + 1) if i < n_frames]
+            if not covered:
+                self.report.exclude("fixation_after_video_end", f"{stimulus}:{observer}:{first}")
+                continue
+            for i in covered:
+                fixations.setdefault(i, []).append(fix)
+            if 0 <= fix.x < size[1] and 0 <= fix.y < size[0]:
+                scanpaths.setdefault(observer, []).append((covered[0], fix))
+        return IndexedVideo(
+            stimulus, fps, n_frames, stimulus_meta(stimulus), report=self.report, images=images,
+            fixations=keep_inside(fixations, size, self.report, stimulus), scanpaths=scanpaths, size=size,
+        )
+
+
+def open_eyecar(
+    root: str | Path,
+    *,
+    frames: str | Path | None = None,
+    fps: float = ROWS_PER_SECOND,
+    screen: tuple[int, int] = SCREEN_SIZE,
+    video_rect: tuple[float, float, float, float] | None = None,
+    split_seed: int = 0,
+    split_rule: str = "paper",
+) -> IndexedDataset:
+    """Open the EyeCar exports at ``root``.
+
+    ``frames``: folder with the videos' frames per stimulus (not public; without it frames have no
+    pixels and are 1920x1080 screen-sized). ``fps``: frame rate of image folders. ``video_rect``:
+    where the video sat on the screen, ``(x, y, width, height)`` in screen px (default: full screen).
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise format_error(root, "a folder of iMotions exports ID{n}Frame.csv")
+    frames_dir = Path(frames) if frames is not None else None
+    if frames_dir is not None and not frames_dir.is_dir():
+        raise format_error(frames_dir, "a folder with one frames folder or video per stimulus")
+    if fps <= 0:
+        raise DatasetFormatError(f"eyecar: fps must be positive, got {fps}")
+    report = LoadReport()
+    parts = _EyeCarParts(root, frames_dir, fps, (int(screen[0]), int(screen[1])), video_rect, report)
+    entries = [VideoEntry(name=s, open=_StimulusOpener(parts, s)) for s in parts.rows]
+    return IndexedDataset(
+        "eyecar", root, entries, report, split_seed=split_seed, split_rule=split_rule,
+        options={"frames": str(frames_dir) if frames_dir else None, "fps": fps, "screen": list(screen)},
+    )

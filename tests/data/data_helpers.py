@@ -1,0 +1,48 @@
+"""Helpers writing dataset fixtures in their published layouts (videos through OpenCV)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+STEP = 6  # gray level step between consecutive frames of a fixture video
+BASE = 10
+
+
+def level(k: int) -> int:
+    """Gray level that identifies frame ``k`` of a fixture video."""
+    return BASE + STEP * k
+
+
+def decode_level(mean: float) -> int:
+    """Frame number whose gray level is nearest to ``mean`` (robust to codec noise < STEP / 2)."""
+    return int(round((mean - BASE) / STEP))
+
+
+def write_video(path: Path, frames: Sequence[np.ndarray], fps: float) -> Path:
+    import cv2
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fourcc = cv2.VideoWriter_fourcc(*("MJPG" if path.suffix == ".avi" else "mp4v"))
+    h, w = frames[0].shape[:2]
+    writer = cv2.VideoWriter(str(path), fourcc, float(fps), (w, h))
+    assert writer.isOpened(), f"cannot write {path}"
+    for frame in frames:
+        writer.write(frame if frame.ndim == 3 else np.repeat(frame[:, :, None], 3, axis=2))
+    writer.release()
+    return path
+
+
+def write_image(path: Path, image: np.ndarray) -> Path:
+    import cv2
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    assert cv2.imwrite(str(path), image)
+    return path
+
+
+def gray_frames(n: int, size: tuple[int, int]) -> list[np.ndarray]:
+    """``n`` uniform BGR frames of ``size = (H, W)``, frame k at :func:`level` (k)."""
+    return [np.full((*size, 3), level(k), np.uint8) for k in range(n)]
