@@ -3,13 +3,20 @@
 Inside the lead vehicle's box (model-input pixels):
 
 1. 3x3 median blur, then HSV with OpenCV's ranges (hue 0-179, S and V 0-255).
-2. Red pixels: hue <= 10 or hue >= 160, with S >= 100 and V >= 100.
-3. Anomalous brightness against the vehicle's running brightness: each vehicle (by track
-   id; untracked boxes share one slot) keeps an exponential running mean ``mu`` and
-   variance ``sigma^2`` of the V values in its box (rate ``running_rate``), updated every
-   frame with the pixels not found lit (so a long braking does not become the norm).
-   A red pixel is lit when ``V > mu + k sigma`` (``k = anomaly_k``), with ``mu, sigma``
-   from the frames before this one (this frame's own box on a vehicle's first frame).
+2. Red pixels: hue <= 10 or hue >= 160, with S >= 100 and V >= 100 (the paper's rule).
+   Unlit tail lamps are red too, so brightness must also be anomalous for the vehicle:
+3. Each vehicle (by track id; untracked boxes share one slot) keeps two exponential
+   running means and variances (rate ``running_rate``) of the V channel: ``lamp`` over
+   its red pixels in frames it was judged unlit (how bright its lamps are when off) and
+   ``body`` over the pixels of its box not found lit. A red pixel is lit when
+
+       V > mu_lamp + k max(sigma_lamp, std_floor)                       (temporal anomaly)
+       or  V > max(mu_body + k sigma_body, bright_value)                (spatial anomaly)
+
+   with ``k = anomaly_k`` and the statistics of the frames before this one (the body
+   statistics of this frame's box on a vehicle's first frame; no temporal test before a
+   vehicle was seen unlit). The temporal test finds lamps brighter than they were when
+   off; the spatial one lamps that were never seen off (a vehicle braking when it appears).
 4. The vehicle's lights are on when the lit pixels cover at least
    ``max(min_pixels, min_area * box area)`` pixels.
 5. Onset: on in this frame and off in the last frame this vehicle was seen. A vehicle whose
@@ -40,11 +47,39 @@ class BrakeLightResult:
     frame: int = 0
 
 
+class RunningStats:
+    """Exponential running mean and variance of a stream of value sets (rate ``rate``)."""
+
+    def __init__(self, rate: float) -> None:
+        self.rate = rate
+        self.mean = 0.0
+        self.var = 0.0
+        self.count = 0
+
+    def update(self, values: np.ndarray) -> None:
+        if values.size == 0:
+            return
+        f_mean, f_var = float(values.mean()), float(values.var())
+        if self.count == 0:
+            self.mean, self.var = f_mean, f_var
+        else:
+            r = self.rate
+            new_mean = (1 - r) * self.mean + r * f_mean
+            # variance of the mixture about the new mean (law of total variance)
+            self.var = (1 - r) * (self.var + (self.mean - new_mean) ** 2) + r * (f_var + (f_mean - new_mean) ** 2)
+            self.mean = new_mean
+        self.count += 1
+
+    @property
+    def std(self) -> float:
+        return float(np.sqrt(self.var))
+
+
 @dataclass
 class _Track:
-    mean: float
-    var: float
-    lit: bool
+    lamp: RunningStats
+    body: RunningStats
+    lit: bool = False
 
 
 def red_mask(hsv: np.ndarray, config: BrakeLightConfig) -> np.ndarray:
@@ -91,26 +126,24 @@ class BrakeLightDetector:
         crop = cv2.medianBlur(np.ascontiguousarray(frame[y0:y1, x0:x1]), 3)
         hsv = cv2.cvtColor(crop, cv2.COLOR_RGB2HSV)
         val = hsv[..., 2].astype(np.float32)
+        red = red_mask(hsv, cfg)
         track = self._tracks.get(key)
+        first = track is None
         if track is None:
-            mean, var = float(val.mean()), float(val.var())
-        else:
-            mean, var = track.mean, track.var
-        lit_px = red_mask(hsv, cfg) & (val > mean + cfg.anomaly_k * np.sqrt(var))
+            track = _Track(RunningStats(cfg.running_rate), RunningStats(cfg.running_rate))
+            track.body.update(val)
+        spatial = max(track.body.mean + cfg.anomaly_k * track.body.std, float(cfg.bright_value))
+        temporal = (track.lamp.mean + cfg.anomaly_k * max(track.lamp.std, cfg.std_floor)
+                    if track.lamp.count else np.inf)
+        lit_px = red & (val > min(spatial, temporal))
         area = (x1 - x0) * (y1 - y0)
         lit = bool(lit_px.sum() >= max(cfg.min_pixels, cfg.min_area * area))
-        onset = lit and track is not None and not track.lit
+        onset = lit and not first and not track.lit
 
-        rest = val[~lit_px] if (~lit_px).any() else val.reshape(-1)
-        f_mean, f_var = float(rest.mean()), float(rest.var())
-        if track is None:
-            track = _Track(f_mean, f_var, lit)
-        else:
-            r = cfg.running_rate
-            # running variance about the running mean (law of total variance per update)
-            new_mean = (1 - r) * track.mean + r * f_mean
-            track.var = (1 - r) * (track.var + (track.mean - new_mean) ** 2) + r * (f_var + (f_mean - new_mean) ** 2)
-            track.mean = new_mean
+        if not lit:
+            track.lamp.update(val[red])
+        if not first:
+            track.body.update(val[~lit_px])
         track.lit = lit
         self._tracks[key] = track
         if onset:

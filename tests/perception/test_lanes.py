@@ -1,0 +1,173 @@
+"""Ego-lane tracking, vanishing point and lane-change flag on drawn road frames.
+
+IoU of the ego-lane boundaries (the metric of the acceptance checks, also used on the
+synthetic world in test_scene_geometry_synthetic.py): both boundaries of the estimate and
+of the truth are drawn as lines ``thickness`` px wide from the bottom edge up to the
+truth's upper end points; IoU of the two drawn pixel sets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from geometry_frames import Car, H, Scene, W, draw
+
+from medirl.perception.config import LaneConfig
+from medirl.perception.lanes import (
+    LaneEstimate,
+    LaneLine,
+    LaneTracker,
+    ego_lane_mask,
+    intersect,
+    lane_mask,
+    lateral_offset,
+)
+
+
+def truth_estimate(left: np.ndarray, right: np.ndarray, shape: tuple[int, int]) -> LaneEstimate:
+    """A LaneEstimate through the true boundary end points ``[[x, y], [x, y]]``."""
+    lft = LaneLine.through(tuple(left[0]), tuple(left[1]))
+    rgt = LaneLine.through(tuple(right[0]), tuple(right[1]))
+    vp = intersect(lft, rgt) or (shape[1] / 2, 0.0)
+    return LaneEstimate(lft, rgt, vp, vp[1], 0.0, 0, 1.0, shape[0], shape[1])
+
+
+def boundary_iou(est: LaneEstimate, left: np.ndarray, right: np.ndarray, thickness: float = 5.0) -> float:
+    shape = (est.height, est.width)
+    y_top = float(max(left[:, 1].min(), right[:, 1].min()))
+    truth = truth_estimate(left, right, shape)
+    cut = np.arange(shape[0])[:, None] >= y_top  # compare the rows the truth covers
+
+    def drawn(e: LaneEstimate) -> np.ndarray:
+        return (lane_mask(e, shape, thickness) > 0.5) & cut
+
+    a, b = drawn(est), drawn(truth)
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
+def polygon_iou(est: LaneEstimate, left: np.ndarray, right: np.ndarray) -> float:
+    shape = (est.height, est.width)
+    y_top = float(max(left[:, 1].min(), right[:, 1].min()))
+    a = ego_lane_mask(est, shape, y_top) > 0
+    b = ego_lane_mask(truth_estimate(left, right, shape), shape, y_top) > 0
+    return float((a & b).sum() / max((a | b).sum(), 1))
+
+
+def scene_truth(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    jl, jr = scene.ego_boundaries()
+    ys = np.array([H, scene.horizon + 8.0])
+    return (np.stack([scene.boundary_x(jl, ys), ys], 1), np.stack([scene.boundary_x(jr, ys), ys], 1))
+
+
+@pytest.mark.parametrize(
+    ("p", "horizon", "vp_x", "noise"),
+    [(0.0, 60, 128, 0), (0.25, 55, 120, 4), (-0.3, 68, 138, 4), (0.1, 62, 128, 8)],
+)
+def test_tracker_finds_ego_lane_and_vanishing_point(p: float, horizon: float, vp_x: float, noise: float) -> None:
+    rng = np.random.default_rng(3)
+    scene = Scene(p=p, horizon=horizon, vp_x=vp_x, cars=(Car(0, 0.35), Car(1, 0.55), Car(-1, 0.25)))
+    tracker = LaneTracker()
+    for _ in range(4):
+        est = tracker.update(draw(scene, rng, noise), exclude_boxes=np.stack([scene.car_box(c) for c in scene.cars]))
+    left, right = scene_truth(scene)
+    assert boundary_iou(est, left, right) >= 0.7
+    assert polygon_iou(est, left, right) >= 0.9
+    assert est.vanishing_point[0] == pytest.approx(vp_x, abs=3.0)
+    assert est.horizon_y == pytest.approx(horizon, abs=3.0)
+    assert est.lateral_offset == pytest.approx(p, abs=0.04)
+    assert est.lane_change == 0 and est.confidence == 1.0
+
+
+def test_vehicle_edges_are_not_lane_boundaries_without_boxes() -> None:
+    scene = Scene(p=0.1, cars=(Car(0, 0.4, True), Car(1, 0.6)))
+    tracker = LaneTracker()
+    for _ in range(5):
+        est = tracker.update(draw(scene))
+        left, right = scene_truth(scene)
+        assert boundary_iou(est, left, right) >= 0.7
+
+
+def test_lane_change_flag_follows_lateral_drift() -> None:
+    rng = np.random.default_rng(0)
+    ps = np.concatenate([np.zeros(15), np.linspace(0.0, -1.0, 20), -np.ones(20)])
+    moving = np.concatenate([np.zeros(15), np.ones(20), np.zeros(20)]).astype(bool)
+    cfg = LaneConfig()
+    tracker = LaneTracker(cfg)
+    flags, ious = [], []
+    for p in ps:
+        scene = Scene(p=float(p), cars=(Car(int(np.floor(p + 0.5)), 0.3),))
+        est = tracker.update(draw(scene, rng, 4))
+        flags.append(est.lane_change)
+        ious.append(polygon_iou(est, *scene_truth(scene)))
+    flags_a = np.array(flags, bool)
+    lag = cfg.lane_change_window + cfg.lane_change_hold
+    assert not flags_a[:15].any()  # steady lane keeping never flags
+    assert flags_a[15 + lag: 35].all()  # flagged through the manoeuvre after the detection lag
+    assert not flags_a[35 + lag:].any()  # and released after it
+    assert (flags_a == moving).mean() >= 0.75
+    # the tracker follows the lane across the crossing: lateral offset jumps, lane is re-found
+    assert np.median(ious) >= 0.85
+
+
+def test_fallback_without_markings_is_image_centre_then_previous() -> None:
+    cfg = LaneConfig()
+    tracker = LaneTracker(cfg)
+    blank = np.full((H, W, 3), 90, np.uint8)
+    est = tracker.update(blank)
+    assert est.vanishing_point == pytest.approx((W / 2, cfg.horizon_prior * H))
+    assert est.confidence == 0.0 and est.lateral_offset == pytest.approx(0.0)
+    scene = Scene(p=0.2, horizon=58, vp_x=124)
+    tracker.update(draw(scene))
+    seen = tracker.update(draw(scene))
+    lost = tracker.update(blank)  # markings vanish for a frame: keep the previous estimate
+    assert lost.vanishing_point == pytest.approx(seen.vanishing_point)
+    assert lost.left == seen.left and lost.right == seen.right
+    assert lost.confidence == pytest.approx(cfg.missing_decay)
+    for _ in range(cfg.max_missing + 1):
+        gone = tracker.update(blank)
+    assert gone.confidence == 0.0
+    tracker.reset()
+    assert tracker.update(blank).vanishing_point == pytest.approx((W / 2, cfg.horizon_prior * H))
+
+
+def test_tracker_rejects_bad_frames() -> None:
+    tracker = LaneTracker()
+    with pytest.raises(ValueError, match="uint8"):
+        tracker.update(np.zeros((H, W, 3), np.float32))
+    tracker.update(np.zeros((H, W, 3), np.uint8))
+    with pytest.raises(ValueError, match="reset"):
+        tracker.update(np.zeros((72, 128, 3), np.uint8))
+
+
+def test_line_geometry_and_offset() -> None:
+    left = LaneLine.through((28.0, 144.0), (128.0, 60.0))
+    right = LaneLine.through((228.0, 144.0), (128.0, 60.0))
+    assert intersect(left, right) == pytest.approx((128.0, 60.0))
+    assert intersect(left, left) is None
+    assert lateral_offset(left, right, 256, 144) == pytest.approx(0.0)
+    shifted = LaneLine.through((78.0, 144.0), (128.0, 60.0))
+    # lane [78, 228] is 150 wide, its centre 153 is 25 px right of the camera: offset -1/6
+    assert lateral_offset(shifted, right, 256, 144) == pytest.approx(-25 / 150)
+    with pytest.raises(ValueError, match="same row"):
+        LaneLine.through((0.0, 5.0), (3.0, 5.0))
+
+
+def test_masks_draw_the_boundaries_and_the_lane() -> None:
+    left = LaneLine.through((28.0, 144.0), (128.0, 60.0))
+    right = LaneLine.through((228.0, 144.0), (128.0, 60.0))
+    est = LaneEstimate(left, right, (128.0, 60.0), 60.0, 0.0, 0, 1.0, 144, 256)
+    m = lane_mask(est, (144, 256), thickness_px=3)
+    y = 120
+    assert m[y, int(float(left.x_at(y + 0.5)))] > 0.9  # the pixel holding the line's centre
+    assert m[y, int(float(right.x_at(y + 0.5)))] > 0.9
+    assert m[y, 128] == 0.0 and m[:57].max() == 0.0
+    lane = ego_lane_mask(est, (144, 256))
+    assert lane[140, 128] == 1.0 and lane[140, 10] == 0.0 and lane[:60].max() == 0.0
+    row = lane[100]  # between the boundaries at that row
+    xs = np.flatnonzero(row)
+    # pixel centres c + 0.5 inside [x_left, x_right] at the row's centre
+    xl, xr = float(left.x_at(100.5)), float(right.x_at(100.5))
+    assert xs.min() - 0.5 < xl <= xs.min() + 0.5
+    assert xs.max() + 0.5 <= xr < xs.max() + 1.5
+    small = ego_lane_mask(est, (12, 16))  # a grid-sized raster of the same lane
+    assert small[11, 8] == 1.0 and small[11, 0] == 0.0
