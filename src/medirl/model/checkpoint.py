@@ -1,0 +1,206 @@
+"""Checkpoints: safetensors weights plus a JSON model card; loading never unpickles.
+
+A checkpoint ``NAME.safetensors`` has its card next to it as ``NAME.json``:
+
+    {"format": "medirl-checkpoint", "version": 1, "medirl_version": ..., "created": ...,
+     "model": {ModelConfig}, "irl": {IRLConfig}, "feature_channels": C,
+     "groups": {"X": [start, stop], ...}, "grid": [n, m], "encoder_hash": ...,
+     "training_data": {...}, "metrics": {...}, "extra": {...}}
+
+Both files are written atomically (temporary file in the same folder, fsync, rename),
+the weights first, so a reader never sees a card without its weights.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+from pydantic import BaseModel, ValidationError
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save
+
+from medirl.irl.config import IRLConfig
+from medirl.model.config import ModelConfig
+from medirl.model.medirl import MedirlModel
+
+CARD_FORMAT = "medirl-checkpoint"
+CARD_VERSION = 1
+BEST_NAME = "best.safetensors"
+# torch.save zip archives start with a zip header, bare pickles with the PROTO opcode.
+_PICKLE_MAGICS = (b"PK\x03\x04", b"\x80")
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a temporary file in the same folder, fsync and rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    try:  # make the rename itself durable
+        dfd = os.open(path.parent, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(dfd)
+    except OSError:
+        pass
+    finally:
+        os.close(dfd)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """:func:`atomic_write_bytes` for UTF-8 text."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def config_hash(config: BaseModel | Mapping[str, Any]) -> str:
+    """sha256 (hex, first 16 digits) of a config's canonical JSON, e.g. the encoder's section."""
+    data = config.model_dump(mode="json") if isinstance(config, BaseModel) else dict(config)
+    return hashlib.sha256(json.dumps(data, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
+
+
+def card_path(weights: Path) -> Path:
+    return weights.with_suffix(".json")
+
+
+def resolve_checkpoint(path_or_run_dir: str | Path) -> Path:
+    """The ``.safetensors`` file of a checkpoint path, its card, or a run directory (``best.safetensors``)."""
+    path = Path(path_or_run_dir)
+    if path.is_dir():
+        path = path / BEST_NAME
+    elif path.suffix == ".json":
+        path = path.with_suffix(".safetensors")
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint not found: {path}")
+    if path.suffix != ".safetensors":
+        raise ValueError(f"{path}: medirl checkpoints are .safetensors files (pickled checkpoints are not loaded)")
+    return path
+
+
+def save_checkpoint(
+    path: str | Path,
+    model: MedirlModel,
+    *,
+    encoder_hash: str | None = None,
+    training_data: Mapping[str, Any] | None = None,
+    metrics: Mapping[str, Any] | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> Path:
+    """Save ``model``'s weights to ``path`` (``.safetensors``) and its card to ``path.with_suffix('.json')``.
+
+    ``training_data``, ``metrics`` and ``extra`` must be JSON-serialisable. Returns the weights path.
+    """
+    path = Path(path)
+    if path.suffix != ".safetensors":
+        raise ValueError(f"{path}: checkpoint path must end in .safetensors")
+    state = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
+    card = {
+        "format": CARD_FORMAT,
+        "version": CARD_VERSION,
+        "medirl_version": _package_version(),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "model": model.config.model_dump(mode="json"),
+        "irl": model.irl_config.model_dump(mode="json"),
+        "feature_channels": model.feature_channels,
+        "groups": {name: [sl.start, sl.stop] for name, sl in model.groups.items()},
+        "grid": list(model.grid),
+        "encoder_hash": encoder_hash,
+        "training_data": dict(training_data or {}),
+        "metrics": dict(metrics or {}),
+        "extra": dict(extra or {}),
+    }
+    try:
+        card_text = json.dumps(card, indent=2, sort_keys=False, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{card_path(path)}: model card is not JSON-serialisable: {exc}") from exc
+    atomic_write_bytes(path, save(state, metadata={"format": CARD_FORMAT}))
+    atomic_write_text(card_path(path), card_text + "\n")
+    return path
+
+
+def read_card(path_or_run_dir: str | Path) -> dict[str, Any]:
+    """The JSON model card of a checkpoint (validated format)."""
+    weights = resolve_checkpoint(path_or_run_dir)
+    cpath = card_path(weights)
+    try:
+        card = json.loads(cpath.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"model card not found next to {weights}: expected {cpath}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{cpath}: not valid JSON: {exc}") from exc
+    if not isinstance(card, dict) or card.get("format") != CARD_FORMAT:
+        raise ValueError(f"{cpath}: not a medirl model card (format must be {CARD_FORMAT!r})")
+    if card.get("version") != CARD_VERSION:
+        raise ValueError(f"{cpath}: unsupported model card version {card.get('version')!r} (expected {CARD_VERSION})")
+    for key in ("model", "irl", "feature_channels", "groups", "grid"):
+        if key not in card:
+            raise ValueError(f"{cpath}: model card lacks key {key!r}")
+    return card
+
+
+def load_weights(path: Path) -> dict[str, torch.Tensor]:
+    """Tensors of a safetensors file; a pickle (``torch.save``) file is refused before parsing."""
+    with path.open("rb") as fh:
+        head = fh.read(8)
+    if any(head.startswith(magic) for magic in _PICKLE_MAGICS):
+        raise ValueError(f"{path}: is a pickle/torch.save file; medirl only loads safetensors (no unpickling)")
+    try:
+        return load_file(str(path), device="cpu")
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise ValueError(f"{path}: not a valid safetensors file: {exc}") from exc
+
+
+def load_checkpoint(path_or_run_dir: str | Path) -> tuple[MedirlModel, dict[str, Any]]:
+    """Rebuild the model from its card and weights; returns ``(model in eval mode, card)``."""
+    weights = resolve_checkpoint(path_or_run_dir)
+    card = read_card(weights)
+    cpath = card_path(weights)
+    try:
+        config = ModelConfig.model_validate(card["model"])
+        irl = IRLConfig.model_validate(card["irl"])
+    except ValidationError as exc:
+        raise ValueError(f"{cpath}: invalid config in model card: {exc}") from exc
+    groups = {str(name): slice(int(a), int(b)) for name, (a, b) in card["groups"].items()}
+    grid = (int(card["grid"][0]), int(card["grid"][1]))
+    model = MedirlModel(config, int(card["feature_channels"]), groups, grid=grid, irl=irl)
+    state = load_weights(weights)
+    expected = set(model.state_dict())
+    missing, unexpected = sorted(expected - set(state)), sorted(set(state) - expected)
+    if missing or unexpected:
+        raise ValueError(f"{weights}: weights do not match the card's model (missing {missing}, unexpected {unexpected})")
+    try:
+        model.load_state_dict(state, strict=True)
+    except RuntimeError as exc:
+        raise ValueError(f"{weights}: weights do not match the card's model: {exc}") from exc
+    model.eval()
+    return model, card
+
+
+def load_model(path_or_run_dir: str | Path) -> MedirlModel:
+    """The model of a ``.safetensors`` checkpoint or a run directory (its ``best.safetensors``), in eval mode."""
+    return load_checkpoint(path_or_run_dir)[0]
+
+
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("medirl")
+    except PackageNotFoundError:
+        return "unknown"

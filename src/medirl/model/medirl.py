@@ -1,0 +1,131 @@
+"""The MEDIRL model: foveated state -> reward -> soft-optimal policy -> attention.
+
+``forward`` (= :meth:`MedirlModel.reward`) is the only part with parameters, so a
+training loop (and DistributedDataParallel) calls ``model(O, task, speed)`` and applies
+:meth:`MedirlModel.policy`, :meth:`MedirlModel.visitation` and the losses of
+:mod:`medirl.irl` to its output.
+"""
+
+# ruff: noqa: E741  (O is the paper's name for the foveated state)
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import torch
+from torch import nn
+
+from medirl.irl import GridMDP, Visitation, soft_value_iteration, state_visitation
+from medirl.irl.config import IRLConfig
+from medirl.model.config import ModelConfig
+from medirl.model.reward_net import RewardNet
+from medirl.perception.features import group_mask
+
+N_TASKS = 3  # len(medirl.data.types.TASKS)
+N_ACTIONS = 7  # GridMDP's action set
+
+
+class MedirlModel(nn.Module):
+    """Reward network plus the (parameter-free) maximum-entropy planner on the patch grid.
+
+    ``config`` is the model section, ``feature_channels`` and ``groups`` describe the
+    encoder's :class:`~medirl.perception.features.FeatureStack` channels, ``grid`` the
+    default patch grid ``(n, m)`` (any grid works; the conv net is grid agnostic) and
+    ``irl`` the planner's horizon and discount (default: horizon 30, discount 0.98).
+    """
+
+    def __init__(
+        self,
+        config: ModelConfig,
+        feature_channels: int,
+        groups: Mapping[str, slice],
+        grid: tuple[int, int] = (12, 15),
+        irl: IRLConfig | None = None,
+    ) -> None:
+        super().__init__()
+        for name, sl in groups.items():
+            if sl.start is None or sl.stop is None or sl.step not in (None, 1) or not 0 <= sl.start < sl.stop <= feature_channels:
+                raise ValueError(f"feature group {name!r} has slice {sl} outside {feature_channels} channels")
+        self.config = config
+        self.irl_config = irl if irl is not None else IRLConfig()
+        self.feature_channels = feature_channels
+        self.groups = dict(groups)
+        self.grid = (int(grid[0]), int(grid[1]))
+        mask = group_mask(self.groups, feature_channels, frozenset(config.disabled_groups))
+        # Derived from the config, so not saved: a checkpoint's card rebuilds it.
+        self.register_buffer("input_mask", mask.view(1, -1, 1, 1), persistent=False)
+        self.reward_net = RewardNet(
+            feature_channels,
+            channels=config.conv_channels,
+            n_tasks=N_TASKS,
+            n_actions=N_ACTIONS,
+            use_speed=config.use_speed,
+            speed_features=config.speed_features,
+            speed_scale_kmh=config.speed_scale_kmh,
+            kernel_size=config.kernel_size,
+        )
+        self._mdps: dict[tuple[int, int], GridMDP] = {}
+
+    @property
+    def horizon(self) -> int:
+        return self.irl_config.horizon
+
+    @property
+    def discount(self) -> float:
+        return self.irl_config.discount
+
+    def mdp(self, grid: tuple[int, int] | None = None) -> GridMDP:
+        """The grid MDP of ``grid`` (default: the model's), built once and cached."""
+        key = self.grid if grid is None else (int(grid[0]), int(grid[1]))
+        if key not in self._mdps:
+            self._mdps[key] = GridMDP(*key)
+        return self._mdps[key]
+
+    def _grid_of(self, states: int, grid: tuple[int, int] | None) -> tuple[int, int]:
+        g = self.grid if grid is None else grid
+        if g[0] * g[1] != states:
+            raise ValueError(f"{states} states do not match grid {g}; pass grid=(n, m)")
+        return g
+
+    def reward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
+        """Reward ``[B, S, A]`` of foveated states ``O [B, C, n, m]`` (disabled groups zeroed)."""
+        mask: torch.Tensor = self.input_mask
+        return self.reward_net(O * mask, task, speed_kmh)
+
+    def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
+        return self.reward(O, task, speed_kmh)
+
+    def policy(self, reward: torch.Tensor, grid: tuple[int, int] | None = None) -> torch.Tensor:
+        """Soft-optimal log-policy ``[B, T, S, A]`` of ``reward [B, S, A]`` (T = horizon)."""
+        g = self._grid_of(int(reward.shape[1]), grid)
+        return soft_value_iteration(self.mdp(g), reward, self.horizon, discount=self.discount)
+
+    def visitation(
+        self, log_policy: torch.Tensor, start: torch.Tensor, grid: tuple[int, int] | None = None
+    ) -> Visitation:
+        """Expected visitation from ``start`` (``[B, S]`` distribution or ``[B]`` cell indices)."""
+        S = int(log_policy.shape[2])
+        g = self._grid_of(S, grid)
+        if start.dim() == 1:
+            start = nn.functional.one_hot(start.long(), S).to(log_policy.dtype)
+        return state_visitation(self.mdp(g), log_policy, start, int(log_policy.shape[1]))
+
+    def attention(
+        self, log_policy: torch.Tensor, start: torch.Tensor, grid: tuple[int, int] | None = None
+    ) -> torch.Tensor:
+        """Attention map ``[B, n, m]``, sum 1 per map: the expected stays per cell from ``start``.
+
+        Where a policy never stays (all stays 0) the total visitation stands in.
+        """
+        S = int(log_policy.shape[2])
+        n, m = self._grid_of(S, grid)
+        vis = self.visitation(log_policy, start, (n, m))
+        return normalise_stays(vis).reshape(-1, n, m)
+
+
+def normalise_stays(vis: Visitation) -> torch.Tensor:
+    """``[B, S]`` stays normalised to sum 1 (total visitation where a row has no stays)."""
+    stays = vis.stays
+    mass = stays.sum(-1, keepdim=True)
+    total = vis.total / vis.total.sum(-1, keepdim=True)
+    return torch.where(mass > 0, stays / mass.clamp_min(torch.finfo(stays.dtype).tiny), total)

@@ -1,0 +1,336 @@
+"""Scanpath and attention-map prediction, streamed frame by frame.
+
+For each frame ``t`` of a video (see docs/method.md, "Model"):
+
+1. the foveated state enters the frame (``O(0,1) = L(1)`` on the first frame, the last
+   state of frame ``t-1`` afterwards) and the eye's start cell (the frame centre or a
+   given point; with ``start="previous"`` the last fixation of frame ``t-1``) is
+   foveated on ``H(t)``;
+2. for ``k = 0 .. K-1``: reward of the current state, soft-optimal policy, expected
+   stays ``p_k`` of a rollout from the current cell (normalised to sum 1); the next
+   fixation is ``argmax`` (greedy) or a draw (sample) of ``p_k`` times the
+   inhibition-of-return weights; the state is foveated there;
+3. the frame's attention map is ``mean_k p_k``, upsampled to the frame (bilinear),
+   smoothed with a Gaussian of one degree (``sigma_px``) and normalised to sum 1.
+
+Only the carried state and the inhibition-of-return memory live across frames, so
+memory is bounded however long the video.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import IO
+
+import numpy as np
+import torch
+
+from medirl.model.config import PredictConfig
+from medirl.model.medirl import MedirlModel
+from medirl.model.state import FoveatedState, cell_index, index_cell
+from medirl.perception.features import FeatureStack
+
+log = logging.getLogger(__name__)
+
+#: Longest side of the working resolution at which maps are smoothed before the final resize.
+WORK_MAX_SIDE = 320
+
+
+@dataclass
+class FramePrediction:
+    """What the predictor says about one frame."""
+
+    frame: int  # 0-based index in the video
+    fixations: list[tuple[int, float, float]]  # (k, x px, y px), k = 0..K-1, cell centres
+    cells: list[tuple[int, int]]  # (row, col) of each fixation
+    start: tuple[int, int]  # (row, col) the eye started from on this frame
+    grid_map: np.ndarray  # [n, m] float32, sum 1
+    attention: np.ndarray  # [h, w] float32, sum 1, frame pixels
+
+
+class InhibitionOfReturn:
+    """Multiplicative suppression of recently fixated cells that recovers over fixations.
+
+    A cell visited ``j`` fixations ago (``j = 1`` for the latest) has weight ``factor``
+    while ``j <= window`` and ``1 - (1 - factor) * recovery ** (j - window)`` after;
+    never-visited cells have weight 1.
+    """
+
+    def __init__(self, states: int, factor: float = 0.0, window: int = 3, recovery: float = 0.5) -> None:
+        self.factor, self.window, self.recovery = factor, window, recovery
+        self.age = torch.full((states,), math.inf, dtype=torch.float64)
+
+    def visit(self, state: int) -> None:
+        self.age += 1.0
+        self.age[state] = 1.0
+
+    def weights(self) -> torch.Tensor:
+        """``[S]`` float64 multipliers in ``[factor, 1]``."""
+        after = (self.age - self.window).clamp_min(0.0)
+        recovered = 1.0 - (1.0 - self.factor) * torch.pow(torch.tensor(self.recovery, dtype=torch.float64), after)
+        w = torch.where(self.age <= self.window, torch.full_like(self.age, self.factor), recovered)
+        return torch.where(torch.isinf(self.age), torch.ones_like(w), w)
+
+
+def choose_fixation(
+    p: torch.Tensor, weights: torch.Tensor, mode: str, generator: torch.Generator | None = None
+) -> int:
+    """Next fixated state from stays distribution ``p [S]`` times IOR ``weights [S]``.
+
+    When every cell with mass is fully suppressed the unsuppressed ``p`` is used.
+    """
+    w = p.to(torch.float64) * weights
+    if not float(w.sum()) > 0.0:
+        w = p.to(torch.float64)
+    if mode == "greedy":
+        return int(torch.argmax(w))
+    if mode == "sample":
+        return int(torch.multinomial(w / w.sum(), 1, generator=generator))
+    raise ValueError(f"predict.mode must be 'greedy' or 'sample', got {mode!r}")
+
+
+def cell_of_point(x: float, y: float, frame_size: tuple[int, int], grid: tuple[int, int]) -> tuple[int, int]:
+    """Grid cell ``(row, col)`` containing pixel point ``(x, y)`` of a frame ``(h, w)``."""
+    h, w = frame_size
+    n, m = grid
+    if not (0.0 <= x < w and 0.0 <= y < h):
+        raise ValueError(f"start point ({x}, {y}) outside the {w}x{h} frame")
+    return min(int(y * n / h), n - 1), min(int(x * m / w), m - 1)
+
+
+def point_of_cell(cell: tuple[int, int], frame_size: tuple[int, int], grid: tuple[int, int]) -> tuple[float, float]:
+    """Pixel centre ``(x, y)`` of grid cell ``(row, col)`` in a frame ``(h, w)``."""
+    h, w = frame_size
+    n, m = grid
+    return (cell[1] + 0.5) * w / m, (cell[0] + 0.5) * h / n
+
+
+def frame_map(grid_map: np.ndarray | torch.Tensor, frame_size: tuple[int, int], sigma_px: float) -> np.ndarray:
+    """Grid map ``[n, m]`` -> frame map ``[h, w]`` float32, sum 1: bilinear upsampling, Gaussian ``sigma_px``.
+
+    Smoothing runs at a working resolution whose longest side is at most
+    :data:`WORK_MAX_SIDE` (sigma scaled alike) and the result is resized bilinearly to the
+    frame; a one-degree Gaussian is far wider than that resampling step, so the result
+    equals full-resolution smoothing up to interpolation error, at a fraction of the cost.
+    """
+    import cv2
+
+    h, w = frame_size
+    g = grid_map.detach().cpu().numpy() if isinstance(grid_map, torch.Tensor) else np.asarray(grid_map)
+    g = g.astype(np.float32)
+    scale = min(1.0, WORK_MAX_SIDE / max(h, w))
+    wh, ww = max(1, round(h * scale)), max(1, round(w * scale))
+    work = cv2.resize(g, (ww, wh), interpolation=cv2.INTER_LINEAR)
+    sigma = sigma_px * scale
+    if sigma > 0.0:
+        work = cv2.GaussianBlur(work, (0, 0), sigmaX=sigma, sigmaY=sigma, borderType=cv2.BORDER_REFLECT)
+    out = work if (wh, ww) == (h, w) else cv2.resize(work, (w, h), interpolation=cv2.INTER_LINEAR)
+    out = np.clip(out, 0.0, None).astype(np.float32)
+    total = float(out.sum(dtype=np.float64))
+    if not total > 0.0:
+        return np.full((h, w), 1.0 / (h * w), dtype=np.float32)
+    return (out / np.float32(total)).astype(np.float32)
+
+
+def _batched(stack: FeatureStack) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    H, L = stack.H, stack.L
+    if H.dim() == 3:
+        H, L = H.unsqueeze(0), L.unsqueeze(0)
+    if H.dim() != 4 or H.shape[0] != 1:
+        raise ValueError(f"the predictor takes one frame at a time: H must be [C, n, m] or [1, C, n, m], got {tuple(H.shape)}")
+    task = stack.task.reshape(1).long()
+    speed = stack.speed_kmh.reshape(1).to(torch.float32)
+    return H.float(), L.float(), task, speed
+
+
+class Predictor:
+    """Streams one video's :class:`FeatureStack` s into per-frame fixations and attention maps.
+
+    ``seconds`` and ``fps`` count the predictor's own compute time (not the encoder's or
+    the writers'), summed over every video it has run.
+    """
+
+    def __init__(self, model: MedirlModel, config: PredictConfig | None = None) -> None:
+        self.model = model.eval()
+        self.config = config if config is not None else PredictConfig()
+        self.frames = 0
+        self.seconds = 0.0
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.seconds if self.seconds > 0 else float("nan")
+
+    def predict_video(
+        self,
+        stacks: Iterable[FeatureStack],
+        frame_size: tuple[int, int],
+        start_px: tuple[float, float] | None = None,
+    ) -> Iterator[FramePrediction]:
+        """Per-frame predictions of a video whose frames are ``frame_size = (h, w)`` pixels.
+
+        ``stacks`` yields one unbatched (or ``B = 1``) feature stack per frame, in order.
+        """
+        cfg = self.config
+        K = cfg.fixations_per_frame
+        gen = torch.Generator().manual_seed(cfg.seed)
+        state = FoveatedState(self.model.config.fovea_radius)
+        ior: InhibitionOfReturn | None = None
+        grid: tuple[int, int] | None = None
+        last: tuple[int, int] | None = None
+        for t, stack in enumerate(stacks):
+            tic = time.perf_counter()
+            H, L, task, speed = _batched(stack)
+            g = (int(H.shape[-2]), int(H.shape[-1]))
+            if grid is None:
+                grid = g
+                ior = InhibitionOfReturn(g[0] * g[1], cfg.ior_factor, cfg.ior_window, cfg.ior_recovery)
+            elif g != grid:
+                raise ValueError(f"frame {t}: feature grid {g} differs from the video's {grid}")
+            assert ior is not None
+            sigma = cfg.sigma_px if cfg.sigma_px is not None else frame_size[1] / g[1]
+            if cfg.start == "previous" and last is not None:
+                start = last
+            elif start_px is not None:
+                start = cell_of_point(start_px[0], start_px[1], frame_size, g)
+            else:
+                start = cell_of_point(frame_size[1] / 2.0, frame_size[0] / 2.0, frame_size, g)
+            with torch.inference_mode():
+                state.new_frame(H, L)
+                cell = torch.tensor([start])
+                state.fixate(cell)
+                ior.visit(int(cell_index(cell, g[1])))
+                acc = torch.zeros(g[0] * g[1], dtype=torch.float64)
+                cells: list[tuple[int, int]] = []
+                for _ in range(K):
+                    assert state.O is not None
+                    log_pi = self.model.policy(self.model.reward(state.O, task, speed), g)
+                    p = self.model.attention(log_pi, cell_index(cell, g[1]), g).reshape(-1)
+                    acc += p.to(torch.float64)
+                    nxt = choose_fixation(p, ior.weights(), cfg.mode, gen)
+                    ior.visit(nxt)
+                    cell = index_cell(torch.tensor([nxt]), g[1])
+                    state.fixate(cell)
+                    cells.append((int(cell[0, 0]), int(cell[0, 1])))
+            grid_map = (acc / acc.sum()).to(torch.float32).view(g).numpy()
+            attention = frame_map(grid_map, frame_size, sigma)
+            fixations = [(k, *point_of_cell(c, frame_size, g)) for k, c in enumerate(cells)]
+            last = cells[-1]
+            self.seconds += time.perf_counter() - tic
+            self.frames += 1
+            yield FramePrediction(t, fixations, cells, start, grid_map, attention)
+
+
+def map_path(out_dir: str | Path, video: str, frame: int, suffix: str = ".npy") -> Path:
+    """``DIR/maps/<video>/<frame><suffix>``."""
+    return Path(out_dir) / "maps" / video / f"{frame}{suffix}"
+
+
+def _check_video_name(video: str) -> None:
+    if not video or video in (".", "..") or "/" in video or "\\" in video:
+        raise ValueError(f"video name {video!r} cannot be used as a folder name")
+
+
+def overlay(image_rgb: np.ndarray, attention: np.ndarray, fixations: list[tuple[int, float, float]]) -> np.ndarray:
+    """BGR uint8 frame with the attention heat map blended in and the scanpath drawn on top."""
+    import cv2
+
+    h, w = attention.shape
+    if image_rgb.shape[:2] != (h, w):
+        raise ValueError(f"image {image_rgb.shape[:2]} and map {(h, w)} differ in size")
+    peak = float(attention.max())
+    heat = np.zeros((h, w), np.uint8) if peak <= 0 else (attention / peak * 255.0).astype(np.uint8)
+    colour = cv2.applyColorMap(heat, cv2.COLORMAP_JET)
+    bgr = cv2.cvtColor(np.ascontiguousarray(image_rgb, dtype=np.uint8), cv2.COLOR_RGB2BGR)
+    out = cv2.addWeighted(bgr, 0.55, colour, 0.45, 0.0)
+    radius = max(3, round(min(h, w) / 40))
+    pts = [(round(x), round(y)) for _, x, y in fixations]
+    for a, b in zip(pts, pts[1:], strict=False):
+        cv2.line(out, a, b, (255, 255, 255), max(1, radius // 3), cv2.LINE_AA)
+    for k, p in enumerate(pts):
+        cv2.circle(out, p, radius, (0, 255, 255), -1, cv2.LINE_AA)
+        cv2.putText(out, str(k), (p[0] + radius, p[1] - radius), cv2.FONT_HERSHEY_SIMPLEX,
+                    max(0.3, radius / 12), (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+class PredictionWriter:
+    """Writes predictions under ``out_dir``: maps (``.npy``, ``.png``), ``fixations.csv``, overlay videos.
+
+    Rows and files are written as frames arrive; one overlay video is open at a time.
+    """
+
+    def __init__(self, out_dir: str | Path, config: PredictConfig | None = None) -> None:
+        self.out_dir = Path(out_dir)
+        self.config = config if config is not None else PredictConfig()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self._csv_file: IO[str] = (self.out_dir / "fixations.csv").open("w", newline="")
+        self._csv = csv.writer(self._csv_file)
+        self._csv.writerow(["video", "frame", "k", "x", "y"])
+        self._video: str | None = None
+        self._writer: object | None = None
+        self._warned_no_image = False
+
+    def write(self, video: str, pred: FramePrediction, image: np.ndarray | None = None, fps: float | None = None) -> None:
+        """Record one frame of ``video``; ``image`` ([h, w, 3] uint8 RGB) feeds the overlay video."""
+        import cv2
+
+        _check_video_name(video)
+        if video != self._video:
+            self.close_video()
+            self._video = video
+            self._warned_no_image = False
+        npy = map_path(self.out_dir, video, pred.frame)
+        npy.parent.mkdir(parents=True, exist_ok=True)
+        np.save(npy, pred.attention.astype(np.float32, copy=False))
+        if self.config.write_png:
+            peak = float(pred.attention.max())
+            png = np.zeros(pred.attention.shape, np.uint8) if peak <= 0 else (pred.attention / peak * 255.0).astype(np.uint8)
+            if not cv2.imwrite(str(map_path(self.out_dir, video, pred.frame, ".png")), png):
+                raise OSError(f"could not write {map_path(self.out_dir, video, pred.frame, '.png')}")
+        for k, x, y in pred.fixations:
+            self._csv.writerow([video, pred.frame, k, f"{x:.2f}", f"{y:.2f}"])
+        self._csv_file.flush()
+        if not self.config.write_video:
+            return
+        if image is None:
+            if not self._warned_no_image:
+                log.warning("%s: no frame pixels, overlay video skipped for those frames", video)
+                self._warned_no_image = True
+            return
+        frame = overlay(image, pred.attention, pred.fixations)
+        # The MPEG-4 encoder needs even sizes: pad odd frames with one black row/column.
+        frame = cv2.copyMakeBorder(frame, 0, frame.shape[0] % 2, 0, frame.shape[1] % 2, cv2.BORDER_CONSTANT, value=0)
+        if self._writer is None:
+            h, w = frame.shape[:2]
+            path = self.out_dir / f"{video}_overlay.mp4"
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps or self.config.overlay_fps), (w, h))
+            if not writer.isOpened():
+                raise OSError(f"could not open video writer for {path}")
+            self._writer = writer
+        self._writer.write(frame)  # type: ignore[attr-defined]
+
+    def close_video(self) -> None:
+        if self._writer is not None:
+            self._writer.release()  # type: ignore[attr-defined]
+            self._writer = None
+        self._video = None
+
+    def close(self) -> None:
+        self.close_video()
+        if not self._csv_file.closed:
+            self._csv_file.close()
+
+    def __enter__(self) -> PredictionWriter:
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()

@@ -1,0 +1,88 @@
+"""MedirlModel: ablation masks, planner wiring, attention maps."""
+
+from __future__ import annotations
+
+# ruff: noqa: E741  (O is the paper's name for the foveated state)
+from collections.abc import Callable
+
+import pytest
+import torch
+
+from medirl.irl import GridMDP, soft_value_iteration, state_visitation
+from medirl.model.config import ModelConfig
+from medirl.model.medirl import MedirlModel
+
+
+def test_ablation_mask_zeroes_exactly_the_named_groups(model_factory: Callable[..., MedirlModel]) -> None:
+    model = model_factory(disabled_groups=["X", "D"])
+    assert model.input_mask.flatten().tolist() == [0, 0, 0, 0, 1, 1, 0, 1]
+    g = torch.Generator().manual_seed(5)
+    O = torch.randn(3, 8, 6, 7, generator=g)
+    task, speed = torch.tensor([0, 1, 2]), torch.tensor([20.0, 60.0, float("nan")])
+    with torch.no_grad():
+        ref = model(O, task, speed)
+        changed = O.clone()
+        changed[:, 0:4] = 100.0 * torch.randn(3, 4, 6, 7, generator=g)
+        changed[:, 6] = -50.0
+        assert torch.equal(model(changed, task, speed), ref)
+        for ch in (4, 5, 7):  # every enabled channel still matters
+            other = O.clone()
+            other[:, ch] += 3.0
+            assert (model(other, task, speed) - ref).abs().max() > 1e-4
+    full = model_factory()
+    assert full.input_mask.flatten().tolist() == [1.0] * 8
+    with torch.no_grad():
+        assert (full(changed, task, speed) - full(O, task, speed)).abs().max() > 1e-3
+
+
+def test_unknown_or_bad_groups_are_errors() -> None:
+    from medirl.config.base import ConfigError, build_config
+
+    with pytest.raises(ConfigError, match="unknown feature groups"):
+        build_config(ModelConfig, overrides=["disabled_groups=[Q]"])
+    with pytest.raises(KeyError, match="G"):
+        MedirlModel(ModelConfig(disabled_groups=["G"]), 4, {"X": slice(0, 4)})
+    with pytest.raises(ValueError, match="outside 4 channels"):
+        MedirlModel(ModelConfig(), 4, {"X": slice(0, 5)})
+
+
+def test_policy_and_visitation_use_the_engine(model_factory: Callable[..., MedirlModel]) -> None:
+    model = model_factory(horizon=9)
+    R = torch.randn(2, 42, 7, generator=torch.Generator().manual_seed(1))
+    log_pi = model.policy(R)
+    ref = soft_value_iteration(GridMDP(6, 7), R, 9, discount=0.98)
+    assert torch.allclose(log_pi, ref)
+    start = torch.tensor([0, 41])
+    vis = model.visitation(log_pi, start)
+    onehot = torch.zeros(2, 42)
+    onehot[0, 0] = onehot[1, 41] = 1.0
+    assert torch.allclose(vis.stays, state_visitation(GridMDP(6, 7), ref, onehot, 9).stays)
+    with pytest.raises(ValueError, match="do not match grid"):
+        model.policy(torch.zeros(1, 30, 7))
+    assert model.policy(torch.zeros(1, 30, 7), grid=(5, 6)).shape == (1, 9, 30, 7)
+
+
+def test_attention_sums_to_one_and_peaks_at_the_rewarding_cell(model_factory: Callable[..., MedirlModel]) -> None:
+    model = model_factory(horizon=20)
+    n, m = model.grid
+    for target in [(4, 5), (0, 0), (5, 1)]:
+        R = torch.zeros(1, n * m, 7)
+        R[0, target[0] * m + target[1]] = 3.0  # a hand-made reward: only this cell pays
+        att = model.attention(model.policy(R), torch.tensor([(n // 2) * m + m // 2]))
+        assert att.shape == (1, n, m)
+        assert att.sum().item() == pytest.approx(1.0, abs=1e-5)
+        assert divmod(int(att.flatten().argmax()), m) == target
+        assert att[0, target[0], target[1]] > 0.5
+    g = torch.Generator().manual_seed(2)
+    R = 5.0 * torch.randn(4, n * m, 7, generator=g)
+    att = model.attention(model.policy(R), torch.softmax(torch.randn(4, n * m, generator=g), -1))
+    assert torch.allclose(att.sum((1, 2)), torch.ones(4), atol=1e-5) and (att >= 0).all()
+
+
+def test_attention_falls_back_to_visits_when_the_policy_never_stays(model_factory: Callable[..., MedirlModel]) -> None:
+    model = model_factory(horizon=6)
+    R = torch.zeros(1, 42, 7)
+    R[..., 6] = -1e3  # staying is never worth it
+    att = model.attention(model.policy(R), torch.tensor([0]))
+    assert att.sum().item() == pytest.approx(1.0, abs=1e-5) and torch.isfinite(att).all()
+    assert att[0, 0, 0] > 0

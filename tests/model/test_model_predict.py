@@ -1,0 +1,191 @@
+"""Prediction: inhibition of return, state carry-over, attention maps and the writers."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from medirl.model.config import PredictConfig
+from medirl.model.medirl import MedirlModel
+from medirl.model.predict import (
+    InhibitionOfReturn,
+    PredictionWriter,
+    Predictor,
+    cell_of_point,
+    choose_fixation,
+    frame_map,
+    map_path,
+    point_of_cell,
+)
+from medirl.model.state import foveate_sequence
+from medirl.perception.features import FeatureStack
+
+FRAME = (90, 105)  # h, w pixels: 15 px per cell on the 6x7 grid
+
+
+def _run(model: MedirlModel, stacks: list[FeatureStack], **cfg: object) -> list:
+    return list(Predictor(model, PredictConfig(**cfg)).predict_video(iter(stacks), FRAME))  # type: ignore[arg-type]
+
+
+def test_ior_weights_follow_the_documented_schedule() -> None:
+    ior = InhibitionOfReturn(4, factor=0.2, window=2, recovery=0.5)
+    assert ior.weights().tolist() == [1.0, 1.0, 1.0, 1.0]
+    ior.visit(1)
+    ior.visit(3)
+    assert ior.weights().tolist() == pytest.approx([1.0, 0.2, 1.0, 0.2])
+    ior.visit(0)  # cell 1 is now 3 visits old: 1 - 0.8 * 0.5
+    assert ior.weights().tolist() == pytest.approx([0.2, 0.6, 1.0, 0.2])
+    ior.visit(0)
+    assert ior.weights().tolist() == pytest.approx([0.2, 0.8, 1.0, 0.6])
+
+
+def test_choose_fixation_greedy_sample_and_full_suppression() -> None:
+    p = torch.tensor([0.1, 0.6, 0.3])
+    assert choose_fixation(p, torch.tensor([1.0, 1.0, 1.0], dtype=torch.float64), "greedy") == 1
+    assert choose_fixation(p, torch.tensor([1.0, 0.0, 1.0], dtype=torch.float64), "greedy") == 2
+    assert choose_fixation(p, torch.zeros(3, dtype=torch.float64), "greedy") == 1  # nothing left: unsuppressed
+    g = torch.Generator().manual_seed(0)
+    draws = [choose_fixation(p, torch.tensor([1.0, 0.0, 1.0], dtype=torch.float64), "sample", g) for _ in range(200)]
+    assert 1 not in draws and 0.15 < draws.count(0) / 200 < 0.4
+    with pytest.raises(ValueError, match="greedy"):
+        choose_fixation(p, torch.ones(3, dtype=torch.float64), "argmax")
+
+
+def test_greedy_with_ior_never_revisits_within_the_window(
+    model_factory: Callable[..., MedirlModel], stack_factory: Callable[..., FeatureStack]
+) -> None:
+    model = model_factory(horizon=15)
+    stacks = [stack_factory(i) for i in range(6)]
+    # Without inhibition this model dwells: greedy revisits (the test can fail).
+    free = _run(model, stacks, ior_factor=1.0, fixations_per_frame=4)
+    visits = [c for pred in free for c in [pred.start, *pred.cells]]
+    assert len(set(visits)) < len(visits) // 2
+    for window in (2, 5):
+        preds = _run(model, stacks, ior_factor=0.0, ior_window=window, fixations_per_frame=4)
+        visits, chosen = [], []
+        for pred in preds:
+            visits.append(pred.start)
+            for c in pred.cells:
+                chosen.append(len(visits))
+                visits.append(c)
+        for i in chosen:
+            assert visits[i] not in visits[max(0, i - window) : i], (window, i, visits)
+
+
+def test_predictor_states_maps_and_carry_over_match_the_equations(
+    model_factory: Callable[..., MedirlModel], stack_factory: Callable[..., FeatureStack]
+) -> None:
+    model = model_factory(horizon=10)
+    stacks = [stack_factory(10 + i, task=i % 3) for i in range(3)]
+    K = 3
+    preds = _run(model, stacks, fixations_per_frame=K, start="previous")
+    assert preds[0].start == cell_of_point(FRAME[1] / 2, FRAME[0] / 2, FRAME, (6, 7)) == (3, 3)
+    assert preds[1].start == preds[0].cells[-1] and preds[2].start == preds[1].cells[-1]
+    # Rebuild every state from the paper's equations and the reported cells.
+    H = torch.stack([s.H for s in stacks])[None]
+    L = torch.stack([s.L for s in stacks])[None]
+    cells = torch.tensor([[[p.start, *p.cells] for p in preds]])  # [1, T, K+1, 2]
+    O = foveate_sequence(H, L, cells, radius=model.config.fovea_radius)  # noqa: E741
+    with torch.no_grad():
+        for t, (pred, stack) in enumerate(zip(preds, stacks, strict=True)):
+            maps = []
+            for k in range(K):
+                R = model.reward(O[:, t, k + 1], stack.task.reshape(1), stack.speed_kmh.reshape(1))
+                frm = cells[0, t, k]
+                maps.append(model.attention(model.policy(R), frm[:1] * 7 + frm[1:]))
+            expected = torch.stack(maps).mean(0)[0]
+            assert torch.allclose(torch.from_numpy(pred.grid_map), expected, atol=1e-6)
+            assert pred.grid_map.sum() == pytest.approx(1.0, abs=1e-6)
+            assert pred.attention.dtype == np.float32 and pred.attention.shape == FRAME
+            assert float(pred.attention.sum(dtype=np.float64)) == pytest.approx(1.0, abs=1e-5)
+            assert [f[0] for f in pred.fixations] == list(range(K))
+            assert [f[1:] for f in pred.fixations] == [point_of_cell(c, FRAME, (6, 7)) for c in pred.cells]
+
+
+def test_sampling_is_seeded_and_start_point_is_used(
+    model_factory: Callable[..., MedirlModel], stack_factory: Callable[..., FeatureStack]
+) -> None:
+    model = model_factory(horizon=10)
+    stacks = [stack_factory(20 + i) for i in range(4)]
+    a = _run(model, stacks, mode="sample", seed=3)
+    b = _run(model, stacks, mode="sample", seed=3)
+    c = _run(model, stacks, mode="sample", seed=4)
+    assert [p.cells for p in a] == [p.cells for p in b]
+    assert [p.cells for p in a] != [p.cells for p in c]
+    pred = next(Predictor(model, PredictConfig()).predict_video(iter(stacks), FRAME, start_px=(2.0, 88.0)))
+    assert pred.start == (5, 0)
+    with pytest.raises(ValueError, match="outside the 105x90 frame"):
+        next(Predictor(model, PredictConfig()).predict_video(iter(stacks), FRAME, start_px=(105.0, 1.0)))
+    with pytest.raises(ValueError, match="differs from the video's"):
+        _run(model, [stacks[0], stack_factory(1, grid=(5, 7))])
+
+
+def test_frame_map_is_a_smoothed_distribution_peaking_at_the_cell() -> None:
+    import cv2
+
+    g = np.zeros((6, 7), np.float32)
+    g[1, 5] = 1.0
+    out = frame_map(g, (90, 105), sigma_px=15.0)
+    assert out.dtype == np.float32 and out.shape == (90, 105)
+    assert float(out.sum(dtype=np.float64)) == pytest.approx(1.0, abs=1e-5)
+    y, x = np.unravel_index(int(out.argmax()), out.shape)
+    assert 15 <= y < 30 and 75 <= x < 90
+    # Smoothing at the working resolution equals smoothing at full resolution.
+    rng = np.random.default_rng(0)
+    g = rng.random((12, 15)).astype(np.float32) ** 4
+    h, w = 720, 1280
+    fast = frame_map(g, (h, w), sigma_px=w / 15)
+    up = cv2.resize(g, (w, h), interpolation=cv2.INTER_LINEAR)
+    full = cv2.GaussianBlur(up, (0, 0), sigmaX=w / 15, sigmaY=w / 15, borderType=cv2.BORDER_REFLECT)
+    full /= full.sum()
+    assert np.corrcoef(fast.ravel(), full.ravel())[0, 1] > 0.999
+    assert np.abs(fast - full).sum() < 0.01
+
+
+def test_writer_outputs(
+    tmp_path: Path, model_factory: Callable[..., MedirlModel], stack_factory: Callable[..., FeatureStack]
+) -> None:
+    import cv2
+
+    model = model_factory(horizon=8)
+    stacks = [stack_factory(30 + i) for i in range(3)]
+    rng = np.random.default_rng(1)
+    images = [rng.integers(0, 255, (*FRAME, 3), dtype=np.uint8) for _ in stacks]
+    preds = _run(model, stacks, fixations_per_frame=2)
+    with PredictionWriter(tmp_path / "out") as writer:
+        for pred, image in zip(preds, images, strict=True):
+            writer.write("clip_01", pred, image, fps=5.0)
+        still = _run(model, stacks[:1], fixations_per_frame=2)[0]
+        writer.write("photo", still)  # a static image without pixels: maps and rows only
+    out = tmp_path / "out"
+    for pred in preds:
+        arr = np.load(map_path(out, "clip_01", pred.frame))
+        assert arr.dtype == np.float32 and float(arr.sum(dtype=np.float64)) == pytest.approx(1.0, abs=1e-5)
+        assert np.array_equal(arr, pred.attention)
+        png = cv2.imread(str(map_path(out, "clip_01", pred.frame, ".png")), cv2.IMREAD_UNCHANGED)
+        assert png.shape == FRAME and png.max() == 255
+    assert map_path(out, "photo", 0).is_file()
+    with (out / "fixations.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 3 * 2 + 2
+    assert rows[0].keys() == {"video", "frame", "k", "x", "y"}
+    assert [(r["frame"], r["k"]) for r in rows[:3]] == [("0", "0"), ("0", "1"), ("1", "0")]
+    assert float(rows[0]["x"]) == pytest.approx(preds[0].fixations[0][1], abs=0.01)
+    assert rows[-1]["video"] == "photo"
+    cap = cv2.VideoCapture(str(out / "clip_01_overlay.mp4"))
+    frames = []
+    while True:
+        ok, frame = cap.read()
+        if not ok:
+            break
+        frames.append(frame)
+    cap.release()
+    assert len(frames) == 3 and frames[0].shape == (90, 106, 3)  # padded to even width
+    assert not (out / "photo_overlay.mp4").exists()
+    with pytest.raises(ValueError, match="folder name"):
+        PredictionWriter(tmp_path / "o2").write("../x", preds[0])
