@@ -10,7 +10,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from medirl.maps import MeanMap, fixation_map, important_frames, important_runs, kl_divergence
+from medirl.maps import (
+    MeanMap,
+    fixation_map,
+    fixation_map_window,
+    important_frames,
+    important_runs,
+    kl_divergence,
+    mean_map,
+    video_important_frames,
+)
 
 EPS = 2.2204e-16
 maps = arrays(np.float64, (6, 7), elements=st.floats(0.0, 1.0)).filter(lambda a: a.sum() > 1e-3)
@@ -71,3 +80,18 @@ def test_important_runs_rejects_bad_lengths() -> None:
         important_runs([True], 0)
     with pytest.raises(ValueError, match="stride"):
         important_runs([True], 1, 0)
+
+
+def test_streaming_video_rule_matches_the_stored_maps() -> None:
+    shape, sigma = (36, 64), 3.0
+    rng = np.random.default_rng(3)
+    points = [rng.uniform([0, 0], [64, 36], (int(rng.integers(0, 4)), 2)) for _ in range(30)]
+    _, kl, mean = video_important_frames(points, shape, sigma, window=1)
+    threshold = float(np.nanmedian(kl))
+    mask, _, _ = video_important_frames(points, shape, sigma, window=1, threshold=threshold)
+    maps = [fixation_map_window(points, k, 1, shape, sigma) for k in range(30)]
+    np.testing.assert_allclose(mean, mean_map(maps), rtol=1e-12)
+    assert mask.tolist() == important_frames(maps, mean, threshold).tolist()
+    empty = [k for k, m in enumerate(maps) if m.sum() == 0]
+    assert np.isnan(kl[empty]).all() and not mask[empty].any()
+    assert 0 < mask.sum() < 30

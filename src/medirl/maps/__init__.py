@@ -11,12 +11,17 @@ from medirl.maps.fixmap import (
     window_frames,
 )
 from medirl.maps.grid import cell_of_point, cells_of_points, grid_counts, grid_mass
-from medirl.maps.important import important_frames, important_runs, kl_divergence
+from medirl.maps.important import (
+    important_frames,
+    important_runs,
+    kl_divergence,
+    video_important_frames,
+)
 from medirl.maps.irrelevant import IrrelevantResult, LabelledRegions, exclude_irrelevant_sequences
 
 __all__ = [
     "EmptyMapError", "IrrelevantResult", "LabelledRegions", "MapCache", "MapsConfig", "MeanMap",
     "cell_of_point", "cells_of_points", "exclude_irrelevant_sequences", "fixation_map",
     "fixation_map_window", "grid_counts", "grid_mass", "important_frames", "important_runs",
-    "kl_divergence", "mean_map", "params_hash", "window_frames",
+    "kl_divergence", "mean_map", "params_hash", "video_important_frames", "window_frames",
 ]

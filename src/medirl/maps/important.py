@@ -12,10 +12,12 @@ where ``Q`` is 0; it is 0 for ``P = Q`` up to ``O(N eps)`` (N pixels) and bounde
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from medirl.maps.fixmap import MeanMap, fixation_map_window
 
 EPS = 2.2204e-16
 
@@ -73,3 +75,30 @@ def important_runs(mask: ArrayLike, length: int = 6, stride: int | None = None) 
     for a, b in zip(starts, stops, strict=True):
         out.extend(range(int(a), int(b) - length + 1, step))
     return out
+
+
+def video_important_frames(
+    frame_points: Sequence[ArrayLike],
+    shape: tuple[int, int],
+    sigma_px: float,
+    window: int | tuple[int, int] = 0,
+    threshold: float = 0.89,
+    eps: float = EPS,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Important frames of one video in two streaming passes (memory O(H W), not O(T H W)).
+
+    Pass 1 accumulates the video mean map; pass 2 recomputes each frame's map and scores
+    it. Returns ``(important [T] bool, kl [T] float64 (NaN for empty frames), mean [H, W])``.
+    """
+    n = len(frame_points)
+    acc = MeanMap(shape)
+    for k in range(n):
+        acc.add(fixation_map_window(frame_points, k, window, shape, sigma_px))
+    mean = acc.mean()
+    kl = np.full(n, np.nan)
+    if acc.count:
+        for k in range(n):
+            m = fixation_map_window(frame_points, k, window, shape, sigma_px)
+            if m.sum() > 0:
+                kl[k] = kl_divergence(m, mean, eps)
+    return np.nan_to_num(kl, nan=-np.inf) >= threshold, kl, mean
