@@ -46,3 +46,32 @@ def write_image(path: Path, image: np.ndarray) -> Path:
 def gray_frames(n: int, size: tuple[int, int]) -> list[np.ndarray]:
     """``n`` uniform BGR frames of ``size = (H, W)``, frame k at :func:`level` (k)."""
     return [np.full((*size, 3), level(k), np.uint8) for k in range(n)]
+
+
+BITS = 8
+
+
+def coded_frame(k: int, size: tuple[int, int]) -> np.ndarray:
+    """A ``[H, W]`` uint8 frame showing ``k`` in binary as 8 vertical bars (40 = 0, 215 = 1).
+
+    Survives lossy codecs (mp4v) far better than a uniform gray level.
+    """
+    h, w = size
+    out = np.empty((h, w), np.uint8)
+    edges = np.linspace(0, w, BITS + 1).astype(int)
+    for b in range(BITS):
+        out[:, edges[b] : edges[b + 1]] = 215 if (k >> b) & 1 else 40
+    return out
+
+
+def decode_frame(image: np.ndarray) -> int:
+    """Inverse of :func:`coded_frame` (colour images are averaged over channels)."""
+    gray = image.astype(np.float64)
+    if gray.ndim == 3:
+        gray = gray.mean(axis=2)
+    edges = np.linspace(0, gray.shape[1], BITS + 1).astype(int)
+    k = 0
+    for b in range(BITS):
+        bar = gray[:, edges[b] + 2 : edges[b + 1] - 2]
+        k |= int(np.median(bar) > 128) << b
+    return k

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from data_helpers import decode_level, gray_frames, level, write_image, write_video
+from data_helpers import coded_frame, decode_frame, decode_level, level, write_image, write_video
 
 from medirl.data.datasets import DatasetFormatError, open_dataset
 
@@ -34,7 +34,7 @@ def dreyeve_root(tmp_path: Path) -> Path:
         "38\tNight\tCloudy\tHighway\tD5\ttest\n"
     )
     # run 01: the videos
-    write_video(root / "01" / "video_garmin.avi", gray_frames(N, (H, W)), 25)
+    write_video(root / "01" / "video_garmin.avi", [coded_frame(k, (H, W)) for k in range(N)], 25)
     write_video(root / "01" / "video_saliency.avi", _saliency(N, blank={3}), 25)
     (root / "01" / "speed_course_coord.txt").write_text(
         "".join(f"{k}\t{40.0 + k}\t{90.0}\t44.6\t10.9\n" for k in range(N))
@@ -50,7 +50,7 @@ def dreyeve_root(tmp_path: Path) -> Path:
         "6 500 10 Fixation Scene\n"
     )
     # run 02: videos too, no gaze table
-    write_video(root / "02" / "video_garmin.avi", gray_frames(4, (H, W)), 25)
+    write_video(root / "02" / "video_garmin.avi", [coded_frame(k, (H, W)) for k in range(4)], 25)
     write_video(root / "02" / "video_saliency.avi", _saliency(4, blank=set()), 25)
     # run 38: unrolled frames, 0-based, frame i pairs with map i
     for k in range(5):
@@ -89,7 +89,7 @@ def test_dreyeve_video_frames_seek_and_blank_maps(dreyeve_root: Path) -> None:
     for k in (7, 2, 3, 9, 0):
         frame = video.frame(k)
         assert frame.image is not None and frame.image.shape == (H, W, 3) and frame.image.dtype == np.uint8
-        assert decode_level(frame.image.mean()) == k
+        assert decode_frame(frame.image) == k
     indices = [f.index for f in video.frames(load_image=False)]
     assert indices == [0, 1, 2, 4, 5, 6, 7, 8, 9]
     assert ds.report.counts()["blank_gt_map"] == 1

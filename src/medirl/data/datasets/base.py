@@ -45,7 +45,7 @@ class LoadReport:
     """
 
     excluded: dict[str, set[str]] = field(default_factory=dict)
-    corrected: dict[str, int] = field(default_factory=dict)
+    _corrected: dict[str, dict[str, int]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     _lock: threading.Lock = field(default_factory=threading.Lock, repr=False, compare=False)
 
@@ -57,10 +57,16 @@ class LoadReport:
         with self._lock:
             self.excluded.setdefault(reason, set()).update(items)
 
-    def correct(self, kind: str, count: int = 1) -> None:
+    def correct(self, kind: str, count: int, where: str) -> None:
+        """Record ``count`` corrections of ``kind`` in ``where`` (re-recording ``where`` replaces it)."""
         if count:
             with self._lock:
-                self.corrected[kind] = self.corrected.get(kind, 0) + int(count)
+                self._corrected.setdefault(kind, {})[where] = int(count)
+
+    @property
+    def corrected(self) -> dict[str, int]:
+        """Number of corrected items per kind (e.g. clipped frame indices, dropped padding rows)."""
+        return {kind: sum(v.values()) for kind, v in sorted(self._corrected.items())}
 
     def note(self, text: str) -> None:
         with self._lock:
@@ -77,7 +83,7 @@ class LoadReport:
                 reason: {"count": len(items), "examples": sorted(items)[:max_examples]}
                 for reason, items in sorted(self.excluded.items())
             },
-            "corrected": dict(sorted(self.corrected.items())),
+            "corrected": self.corrected,
             "notes": list(self.notes),
         }
 

@@ -108,7 +108,7 @@ def read_gaze_table(path: Path, n_frames: int, observer: str, run: str, report: 
         keep &= ~bad
     frames = np.round(frame[keep]).astype(np.int64)
     clipped = np.clip(frames, 0, n_frames - 1)
-    report.correct("gaze_frame_clipped", int(np.sum(clipped != frames)))
+    report.correct("gaze_frame_clipped", int(np.sum(clipped != frames)), f"{run}:{path.name}")
     out: dict[int, list[Fixation]] = {}
     for f, xx, yy in zip(clipped, x[keep] - 0.5, y[keep] - 0.5, strict=True):
         out.setdefault(int(f), []).append(Fixation(observer=observer, x=float(xx), y=float(yy), onset=int(f) / FPS))

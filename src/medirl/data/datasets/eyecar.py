@@ -77,7 +77,7 @@ def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
     observer = path.name[: -len("Frame.csv")] if path.name.endswith("Frame.csv") else path.stem
     data = table[list(COLUMNS)]
     padding = data.isna().all(axis=1).to_numpy() | (data["stimulusName"].fillna("").str.strip() == "").to_numpy()
-    report.correct("na_padding_rows_dropped", int(padding.sum()))
+    report.correct("na_padding_rows_dropped", int(padding.sum()), path.name)
     table = table.loc[~padding].copy()
     for column in ("frame", "GazeX", "GazeY", "FixationSeq", "FixationDuration"):
         values = pd.to_numeric(table[column], errors="coerce")
@@ -96,7 +96,7 @@ def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
 
 
 def fixations_from_rows(
-    rows: pd.DataFrame, report: LoadReport
+    rows: pd.DataFrame, report: LoadReport, where: str
 ) -> list[tuple[str, int, int, float, float, float | None]]:
     """Fixations of one stimulus: ``(observer, first row, last row, x, y, duration s)`` in screen px.
 
@@ -107,10 +107,10 @@ def fixations_from_rows(
     seq = rows["FixationSeq"].to_numpy(dtype=np.float64)
     is_fix = np.isfinite(seq)
     integer = is_fix & (seq == np.round(seq))
-    report.correct("straddling_rows", int(np.sum(is_fix & ~integer)))
+    report.correct("straddling_rows", int(np.sum(is_fix & ~integer)), where)
     fix_rows = rows.loc[integer]
     no_gaze = fix_rows["GazeX"].isna() | fix_rows["GazeY"].isna()
-    report.correct("fixation_rows_without_gaze", int(no_gaze.sum()))
+    report.correct("fixation_rows_without_gaze", int(no_gaze.sum()), where)
     for (observer, _seq), group in fix_rows.loc[~no_gaze].groupby(["observer", "FixationSeq"], sort=False):
         durations = group["FixationDuration"].dropna()
         duration = float(durations.mode().iloc[0]) / 1000.0 if len(durations) else None
@@ -184,7 +184,7 @@ class _EyeCarParts:
         sx, sy = size[1] / w, size[0] / h
         fixations: dict[int, list[Fixation]] = {}
         scanpaths: dict[str, list[tuple[int, Fixation]]] = {}
-        for observer, first, last, gx, gy, duration in fixations_from_rows(rows, self.report):
+        for observer, first, last, gx, gy, duration in fixations_from_rows(rows, self.report, stimulus):
             onset = first / ROWS_PER_SECOND
             fix = Fixation(observer=observer, x=(gx - x0) * sx, y=(gy - y0) * sy, onset=onset, duration=duration)
             start = int(np.floor(onset * fps + 1e-9))

@@ -1,0 +1,86 @@
+"""BDD-A loader: 30 fps camera vs 29 fps gaze maps aligned by timestamp, the 96:672 crop, speed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from data_helpers import coded_frame, decode_frame, write_video
+
+from medirl.data.datasets import open_dataset
+from medirl.data.datasets.bdda import aligned_index, crop_map
+
+CAM = (36, 64)
+MAP_H, MAP_W = 192, 256  # 768x1024 scaled by 1/4: rows 96:672 become 24:168
+N_CAM, N_MAP = 40, 36
+
+
+def _camera_frames(n: int) -> list[np.ndarray]:
+    return [coded_frame(k, CAM) for k in range(n)]
+
+
+def _gaze_frames() -> list[np.ndarray]:
+    out = []
+    for j in range(N_MAP):
+        m = np.full((MAP_H, MAP_W, 3), 250, np.uint8)  # letter-box bands
+        m[24:168] = coded_frame(j, (144, MAP_W))[:, :, None]
+        out.append(m)
+    return out
+
+
+@pytest.fixture
+def bdda_root(tmp_path: Path) -> Path:
+    root = tmp_path / "BDDA"
+    write_video(root / "training" / "camera_videos" / "1001.mp4", _camera_frames(N_CAM), 30)
+    write_video(root / "training" / "gazemap_videos" / "1001_pure_hm.mp4", _gaze_frames(), 29)
+    (root / "training" / "speed").mkdir(parents=True)
+    (root / "training" / "speed" / "1001.csv").write_text(
+        "frame,speed\n" + "".join(f"{j},{j * 0.5}\n" for j in range(N_MAP))
+    )
+    write_video(root / "validation" / "camera_videos" / "2002.mp4", _camera_frames(5), 30)  # no maps
+    write_video(root / "test" / "camera_videos" / "3003.mp4", _camera_frames(6), 30)
+    write_video(root / "test" / "gazemap_videos" / "3003_pure_hm.mp4", _gaze_frames()[:6], 29)
+    return root
+
+
+def test_bdda_alignment_rule() -> None:
+    # camera frame 20 is at 0.667 s, which is map frame 19.33 -> 19 (index pairing would say 20)
+    assert aligned_index(20, 30.0, 29.0) == 19
+    assert [aligned_index(i, 30.0, 29.0) for i in (0, 1, 15, 16, 39)] == [0, 1, 15, 15, 38]
+    band = np.arange(768)[:, None] * np.ones((1, 4))
+    assert crop_map(band).shape == (576, 4) and crop_map(band)[0, 0] == 96 and crop_map(band)[-1, 0] == 671
+
+
+def test_bdda_splits_and_missing_maps_reported(bdda_root: Path) -> None:
+    ds = open_dataset("bdda", bdda_root)
+    assert ds.video_names() == ["1001", "3003"]
+    assert ds.split_of("1001") == "train" and ds.split_of("3003") == "test"
+    assert ds.video_names("val") == []
+    assert ds.report.counts() == {"missing_gaze_map_video": 1}
+    assert ds.report.excluded["missing_gaze_map_video"] == {"validation/2002"}
+
+
+def test_bdda_maps_by_timestamp_and_crop(bdda_root: Path) -> None:
+    ds = open_dataset("bdda", bdda_root)
+    video = ds.video("1001")
+    assert video.fps == 30.0 and len(video) == N_CAM and not video.has_scanpaths
+    frames = {f.index: f for f in video.frames()}
+    # camera frames whose time is past the last map frame are skipped and reported
+    assert sorted(frames) == list(range(37))
+    assert {f"1001:{i}" for i in (37, 38, 39)} == ds.report.excluded["frame_without_gt_map"]
+    for i in (0, 10, 20, 29, 36):
+        f = frames[i]
+        assert f.image is not None and decode_frame(f.image) == i
+        assert f.gt_map is not None and f.gt_map.shape == (144, 256)
+        # the letter-box bands (250) are cropped away; the map content is map frame round(i*29/30)
+        assert decode_frame(f.gt_map) == aligned_index(i, 30.0, 29.0)
+        assert f.gt_map.max() < 240
+
+
+def test_bdda_speed_in_kmh(bdda_root: Path) -> None:
+    video = open_dataset("bdda", bdda_root).video("1001")
+    # camera frame 20 -> speed row 19 -> 9.5 m/s = 34.2 km/h
+    assert video.frame(20, load_image=False, load_map=False).meta.speed_kmh == pytest.approx(34.2)
+    assert video.frame(0, load_image=False, load_map=False).meta.speed_kmh == pytest.approx(0.0)
+    assert open_dataset("bdda", bdda_root).video("3003").frame(0, load_image=False).meta.speed_kmh is None
