@@ -82,8 +82,7 @@ def _read_meta(root: Path, sources: dict[str, Path]) -> dict[str, dict[str, Any]
     fps = column_as_float(table, "fps", path) if "fps" in table else np.full(len(table), np.nan)
     out: dict[str, dict[str, Any]] = {}
     extra_columns = [c for c in table.columns if c not in (*META_REQUIRED, *META_OPTIONAL, "_line")]
-    for k, row in enumerate(table.itertuples(index=False)):
-        row_d = row._asdict()
+    for k, row_d in enumerate(table.to_dict("records")):
         where = f"{path}, line {row_d['_line']}"
         video = cell_text(row_d["video"])
         if video is None or video not in sources:
@@ -226,8 +225,7 @@ class _GenericParts:
                 str(int(bad["frame"].iloc[0])),
             )
         has = {c: c in table for c in FIX_OPTIONAL}
-        for row in table.itertuples(index=False):
-            r = row._asdict()
+        for r in table.to_dict("records"):
             onset = r["onset"] if has["onset"] and not np.isnan(r["onset"]) else None
             duration = r["duration"] if has["duration"] and not np.isnan(r["duration"]) else None
             observer = (cell_text(r["observer"]) if has["observer"] else None) or DEFAULT_OBSERVER
@@ -242,8 +240,7 @@ class _GenericParts:
         path = self.root / "frames.csv"
         if table is not None:
             extra_columns = [c for c in table.columns if c not in ("video", "frame", "task", "speed_kmh", "_line")]
-            for row in table.itertuples(index=False):
-                r = row._asdict()
+            for r in table.to_dict("records"):
                 where = f"{path}, line {r['_line']}"
                 if not 0 <= r["frame"] < n_frames:
                     raise format_error(where, f"a 0-based frame in [0, {n_frames}) for video {name!r}", str(r["frame"]))
