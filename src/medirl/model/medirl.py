@@ -11,11 +11,19 @@ training loop (and DistributedDataParallel) calls ``model(O, task, speed)`` and 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Literal
 
 import torch
 from torch import nn
 
-from medirl.irl import GridMDP, Visitation, soft_value_iteration, state_visitation
+from medirl.irl import (
+    STAY,
+    GridMDP,
+    Visitation,
+    soft_value_iteration,
+    state_visitation,
+    visitation_matching_loss,
+)
 from medirl.irl.config import IRLConfig
 from medirl.model.config import ModelConfig
 from medirl.model.reward_net import RewardNet
@@ -129,3 +137,24 @@ def normalise_stays(vis: Visitation) -> torch.Tensor:
     mass = stays.sum(-1, keepdim=True)
     total = vis.total / vis.total.sum(-1, keepdim=True)
     return torch.where(mass > 0, stays / mass.clamp_min(torch.finfo(stays.dtype).tiny), total)
+
+
+def stays_matching_loss(
+    reward: torch.Tensor, visitation: Visitation, target_map: torch.Tensor, reduction: Literal["sum", "mean", "none"] = "mean"
+) -> torch.Tensor:
+    """MaxEnt surrogate for map-only demonstrations, on the ``stay`` action's reward.
+
+    ``reward [B, S, A]``, ``visitation`` of the model's policy (e.g. :meth:`MedirlModel.visitation`),
+    ``target_map [B, S]`` the frame's fixation map on the grid (any positive scale). The map
+    is scaled to the expected number of stays, so the gradient with respect to
+    ``reward[..., STAY]`` is ``expected stays - expert stays``; moves get no gradient (a map
+    says nothing about the saccade steps). See docs/method.md, "Model".
+    """
+    if target_map.shape != visitation.stays.shape:
+        raise ValueError(f"target_map {list(target_map.shape)} must match stays {list(visitation.stays.shape)}")
+    mass = target_map.sum(-1, keepdim=True)
+    if bool((mass <= 0).any()):
+        raise ValueError("target_map has a row without mass; every map needs at least one fixation")
+    expected = visitation.stays.detach()
+    expert = target_map.to(expected.dtype) / mass * expected.sum(-1, keepdim=True)
+    return visitation_matching_loss(reward[..., STAY], expert, expected, reduction=reduction)
