@@ -8,8 +8,15 @@ from __future__ import annotations
 
 # Top-level commands; a nested dict is a group of subcommands.
 COMMANDS: dict[str, str | dict[str, str]] = {
+    "encode": "medirl.cli.encode:encode",
     "evaluate": "medirl.cli.evaluate:evaluate",
+    "data": {
+        "synth": "medirl.cli.data_synth:synth",
+    },
     "irl": {
         "demo": "medirl.cli.irl_demo:demo",
+    },
+    "perception": {
+        "show": "medirl.cli.perception_show:show",
     },
 }

@@ -1,0 +1,84 @@
+"""``medirl encode``: encode every frame of a dataset split into the feature cache."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import click
+
+from medirl.cli.common import config_options, load_cli_config, user_errors
+
+log = logging.getLogger(__name__)
+
+
+def _rank_world() -> tuple[int, int]:
+    """``(RANK, WORLD_SIZE)`` from the environment (torchrun sets them), ``(0, 1)`` otherwise."""
+    try:
+        rank = int(os.environ.get("RANK", "0"))
+        world = int(os.environ.get("WORLD_SIZE", "1"))
+    except ValueError as exc:
+        raise click.UsageError(f"RANK / WORLD_SIZE must be integers: {exc}") from None
+    if world < 1 or not 0 <= rank < world:
+        raise click.UsageError(f"RANK={rank} is not in [0, WORLD_SIZE={world})")
+    return rank, world
+
+
+@click.command("encode")
+@click.option("--dataset", "dataset_name", required=True,
+              help="Dataset loader name (e.g. generic, synthetic, dreyeve, bdda, dada2000, deng2016).")
+@click.option("--root", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="The dataset's root folder.")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Feature cache folder (a zarr store; created if absent, resumed if present).")
+@click.option("--split", default=None, type=click.Choice(["train", "val", "test"]),
+              help="Encode only this split (default: every video).")
+@click.option("--video", "videos", multiple=True, help="Encode only these videos (repeatable).")
+@click.option("--chunk-frames", default=64, show_default=True, type=click.IntRange(1),
+              help="Frames per cache chunk (the unit of resumption).")
+@click.option("--warmup-frames", default=8, show_default=True, type=click.IntRange(0),
+              help="Frames replayed before each chunk to settle the trackers (not stored).")
+@config_options
+@user_errors
+def encode(dataset_name: str, root: Path, out: Path, split: str | None, videos: tuple[str, ...],
+           chunk_frames: int, warmup_frames: int, config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
+    """Encode a dataset's frames with the visual encoder into a resumable zarr feature cache.
+
+    Features are stored under a hash of the perception config, so a different encoder
+    never mixes with these. An interrupted run resumes where it stopped (finished chunks
+    are verified and kept). Under torchrun (RANK / WORLD_SIZE set) each rank encodes
+    every WORLD_SIZE-th video into the same store.
+    """
+    import torch
+    from tqdm import tqdm
+
+    from medirl.data.datasets import open_dataset
+    from medirl.perception.cache import CacheLayout, CacheWriter, shard
+    from medirl.perception.encoder import Encoder
+
+    cfg = load_cli_config(config_files, overrides).perception
+    rank, world = _rank_world()
+    if cfg.device == "cpu" and world > 1:
+        # ranks share the machine's cores
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // world))
+    dataset = open_dataset(dataset_name, root)
+    names = dataset.video_names(split)
+    if videos:
+        missing = sorted(set(videos) - set(names))
+        if missing:
+            raise click.UsageError(f"--video: not in {dataset_name} {split or ''} at {root}: {', '.join(missing)}")
+        names = sorted(videos)
+    mine = shard(names, rank, world)
+    encoder = Encoder(cfg)
+    writer = CacheWriter(out, encoder, CacheLayout(chunk_frames, warmup_frames), cfg.cache_dtype)
+    todo = [n for n in mine if not writer.is_complete(n)]
+    log.info("rank %d/%d: %d of %d videos to encode (encoder %s) into %s", rank, world, len(todo), len(mine),
+             encoder.hash, out)
+    total = sum(len(dataset.video(n)) for n in todo)
+    with tqdm(total=total, desc=f"encode[{rank}]" if world > 1 else "encode", unit="frame") as bar:
+        new = 0
+        for name in todo:
+            new += writer.encode_video(dataset.video(name), bar)
+    click.echo(f"encoded {new} frames of {len(todo)} videos into {out}/{encoder.hash} "
+               f"({len(mine) - len(todo)} videos were already complete)")

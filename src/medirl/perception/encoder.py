@@ -1,0 +1,268 @@
+"""The visual encoder: frames of a video -> :class:`FeatureStack` batches (paper Algorithm 1).
+
+Per frame, at the model size ``h x w`` (default 144 x 256) and on the ``n x m`` grid:
+
+| group | channels | how |
+| --- | --- | --- |
+| ``X`` | ``x_channels`` | backbone map (stride 16 or 8), contiguous channel groups averaged to ``x_channels``, adaptive-average pooled to the grid |
+| ``Y`` | ``x_channels / k^2`` | position-sensitive ROI average pooling of the fine ``X`` map over each box (``k x k`` bins), painted on the cells (:mod:`medirl.perception.roi`) |
+| ``Z`` | as ``Y`` | ``Y * lambda * D + Y`` |
+| ``G`` | 1 | ego-lane boundaries (:func:`lanes.lane_mask`), max-pooled |
+| ``M`` | 1 | lead vehicle: fraction of each cell its mask (Mask R-CNN) or box covers |
+| ``U`` | 1 | lit brake-light pixels, max-pooled |
+| ``D`` | 1 | nearness: flat-road prior with vehicles at their box bottom, or DPT; mean-pooled |
+| ``S`` | 1 | ``I_signal`` as a constant map |
+
+``H`` holds these for the sharp frame, ``L`` for the peripherally blurred frame
+(:mod:`medirl.perception.foveation`). Detection runs on keyframes (every
+``keyframe_interval`` frames) on the full-resolution frame; boxes are tracked in between.
+The task is the dataset's label when it has one, else ``f_task(c, I_signal)``; the speed is
+the dataset's, NaN when unknown. Trackers (boxes, lanes, brake lights) are per video:
+:meth:`Encoder.reset` starts a new one (``encode_video`` does it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from medirl.data.types import Frame, Video, task_index
+from medirl.perception.backbones import (
+    Backbone,
+    DepthNet,
+    build_backbone,
+    build_depth_net,
+    reduce_channels,
+)
+from medirl.perception.brake_lights import BrakeLightDetector, BrakeLightResult
+from medirl.perception.config import PerceptionConfig
+from medirl.perception.depth import depth_map
+from medirl.perception.detections import Detections
+from medirl.perception.detectors import Detector, KeyframeTracker, build_detector
+from medirl.perception.features import FeatureStack
+from medirl.perception.foveation import blur_grid, blur_sigma_px, gaussian_blur
+from medirl.perception.grid import paint_boxes, pool_to_grid
+from medirl.perception.lanes import LaneEstimate, LaneTracker, lane_mask
+from medirl.perception.lead import select_lead_vehicle
+from medirl.perception.roi import depth_amplified, paint_instances, ps_roi_pool
+from medirl.perception.task import f_task, signal_present
+
+#: Fields of :class:`PerceptionConfig` that do not change the features (excluded from the hash).
+_NOT_FEATURES = frozenset({"batch_size", "device", "cache_dtype"})
+
+
+def group_layout(x_channels: int, roi_bins: int) -> dict[str, slice]:
+    """Channel slices of the groups ``X Y Z G M U D S`` in ``H`` and ``L``."""
+    if x_channels % (roi_bins * roi_bins):
+        raise ValueError(f"perception.x_channels={x_channels} must be divisible by roi_bins^2={roi_bins ** 2}")
+    sizes = {"X": x_channels, "Y": x_channels // roi_bins ** 2, "Z": x_channels // roi_bins ** 2,
+             "G": 1, "M": 1, "U": 1, "D": 1, "S": 1}
+    out: dict[str, slice] = {}
+    start = 0
+    for name, size in sizes.items():
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def config_hash(config: PerceptionConfig) -> str:
+    """16 hex digits identifying everything in ``config`` that changes the features."""
+    data = {k: v for k, v in config.model_dump(mode="json").items() if k not in _NOT_FEATURES}
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass
+class FrameExtras:
+    """What the encoder saw in one frame (for ``medirl perception show``); not cached."""
+
+    detections: Detections
+    lanes: LaneEstimate
+    lead_index: int | None
+    brake: BrakeLightResult
+    nearness: np.ndarray  # [h, w] float32
+    keyframe: bool
+
+
+class Encoder:
+    """Frames -> feature stacks, batched, on CPU or CUDA, in inference mode."""
+
+    def __init__(self, config: PerceptionConfig | None = None, backbone: Backbone | None = None,
+                 detector: Detector | None = None) -> None:
+        self.config = cfg = config or PerceptionConfig()
+        self.shape = (cfg.input_height, cfg.input_width)
+        self.grid = (cfg.grid_rows, cfg.grid_cols)
+        self.groups = group_layout(cfg.x_channels, cfg.roi_bins)
+        self.channels = self.groups["S"].stop
+        self.device = torch.device(cfg.device)
+        self.backbone = (backbone or build_backbone(cfg.backbone, cfg.backbone_weights, cfg.pretrained)).to(self.device)
+        if self.backbone.native_channels < cfg.x_channels:
+            raise ValueError(f"perception.x_channels={cfg.x_channels} exceeds backbone {cfg.backbone}'s "
+                             f"{self.backbone.native_channels} channels")
+        self.detector = detector or build_detector(
+            cfg.detector, cfg.detector_weights, cfg.pretrained, cfg.detector_min_score,
+            tuple(cfg.detector_input) if cfg.detector_input else None, cfg.device)  # type: ignore[arg-type]
+        self.depth_net: DepthNet | None = None
+        if cfg.depth_backend == "dpt":
+            self.depth_net = build_depth_net("dpt", cfg.depth_weights, cfg.pretrained).to(self.device)
+        elif cfg.depth_backend != "flat_road":
+            raise ValueError(f"perception.depth_backend must be 'flat_road' or 'dpt', got {cfg.depth_backend!r}")
+        self.sigma_px = blur_sigma_px(self.shape, self.grid, cfg.blur_factor)
+        # the grid blur of the geometric maps: the same Gaussian measured in cells
+        self.sigma_cells = self.sigma_px / min(self.shape[0] / self.grid[0], self.shape[1] / self.grid[1])
+        mean = torch.tensor(self.backbone.mean, dtype=torch.float32).view(1, 3, 1, 1)
+        std = torch.tensor(self.backbone.std, dtype=torch.float32).view(1, 3, 1, 1)
+        self._mean, self._std = mean.to(self.device), std.to(self.device)
+        self.tracker = KeyframeTracker(self.detector, cfg.keyframe_interval)
+        self.lanes = LaneTracker(cfg.lanes)
+        self.brakes = BrakeLightDetector(cfg.brake_lights)
+        self.hash = config_hash(cfg)
+
+    def reset(self) -> None:
+        """Start a new video: forget tracked boxes, lanes and brake-light statistics."""
+        self.tracker.reset()
+        self.lanes.reset()
+        self.brakes.reset()
+
+    def resize(self, image: np.ndarray) -> np.ndarray:
+        """RGB frame of any size -> ``[h, w, 3]`` uint8 at the model size (area interpolation)."""
+        h, w = self.shape
+        if image.shape[:2] == (h, w):
+            return np.ascontiguousarray(image)
+        return cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
+
+    def _normalise(self, images: Sequence[np.ndarray]) -> torch.Tensor:
+        x = torch.from_numpy(np.stack(images)).to(self.device).permute(0, 3, 1, 2).float()
+        return (x - self._mean) / self._std
+
+    @torch.inference_mode()
+    def encode_images(self, images: Sequence[np.ndarray], tasks: Sequence[str | None] | None = None,
+                      speeds: Sequence[float | None] | None = None, keep_extras: bool = False) -> FeatureStack:
+        """Encode consecutive RGB frames ``[H, W, 3]`` uint8 of the current video: a ``[B, ...]`` stack."""
+        cfg = self.config
+        bsz = len(images)
+        if bsz == 0:
+            raise ValueError("encode_images: no frames")
+        for i, img in enumerate(images):
+            if img is None or img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+                raise ValueError(f"encode_images: frame {i} must be [H, W, 3] uint8 RGB, got "
+                                 f"{None if img is None else (img.shape, img.dtype)}")
+        small = [self.resize(img) for img in images]
+        blurred = [gaussian_blur(img, self.sigma_px) for img in small]
+        keyframes = [self.tracker.is_keyframe(self.tracker.frames_seen + i) for i in range(bsz)]
+        dets = self.tracker.update_batch(images, small)
+
+        # learned part: one backbone forward over the sharp and blurred frames together
+        fine = reduce_channels(self.backbone(self._normalise(small + blurred)), cfg.x_channels)  # [2B, Cx, h', w']
+        x_grid = F.adaptive_avg_pool2d(fine, self.grid).float().cpu().numpy()
+        pooled_h = ps_roi_pool(fine[:bsz], [d.boxes for d in dets], cfg.roi_bins, self.backbone.stride)
+        pooled_l = ps_roi_pool(fine[bsz:], [d.boxes for d in dets], cfg.roi_bins, self.backbone.stride)
+        learned_near = None
+        if self.depth_net is not None:
+            learned_near = self.depth_net(self._normalise(small)).float().cpu().numpy()  # [B, h, w]
+
+        c = self.channels
+        out_h = np.zeros((bsz, c) + self.grid, dtype=np.float32)
+        out_l = np.zeros_like(out_h)
+        lane_change = np.zeros(bsz, dtype=np.int64)
+        signal = np.zeros(bsz, dtype=bool)
+        task = np.zeros(bsz, dtype=np.int64)
+        speed = np.full(bsz, np.nan, dtype=np.float32)
+        extras: list[FrameExtras] = []
+        g = self.groups
+        for b in range(bsz):
+            det = dets[b]
+            est = self.lanes.update(small[b], exclude_boxes=det.boxes)
+            lead = select_lead_vehicle(det, est, self.shape, min_score=cfg.lead_min_score)
+            brake = self.brakes.update(small[b], det, lead)
+            if learned_near is not None:
+                near = learned_near[b]
+            else:
+                near = depth_map(self.shape, est.horizon_y, det, min_score=cfg.depth.vehicle_min_score)
+            d_grid = pool_to_grid(near, self.grid, "mean")
+            priority = near_of_boxes(det.boxes, near)
+            y_h = paint_instances(pooled_h[b].float().cpu().numpy(), det.boxes, priority, self.shape, self.grid)
+            y_l = paint_instances(pooled_l[b].float().cpu().numpy(), det.boxes, priority, self.shape, self.grid)
+            geo = np.zeros((5,) + self.grid, dtype=np.float32)  # G M U D S
+            geo[0] = pool_to_grid(lane_mask(est, self.shape), self.grid, "max")
+            if lead is not None:
+                if det.masks is not None:
+                    geo[1] = pool_to_grid(det.masks[lead].astype(np.float32), self.grid, "mean")
+                else:
+                    geo[1] = paint_boxes(det.boxes[lead:lead + 1], np.ones(1), self.shape, self.grid, soft=True)[0]
+            geo[2] = pool_to_grid(brake.mask.astype(np.float32), self.grid, "max")
+            geo[3] = d_grid
+            sig = signal_present(det, cfg.signal_min_score)
+            geo[4] = float(sig)
+            out_h[b, g["X"]] = x_grid[b]
+            out_h[b, g["Y"]] = y_h
+            out_h[b, g["Z"]] = depth_amplified(y_h, d_grid, cfg.z_lambda)
+            out_h[b, g["G"].start:] = geo
+            geo_l = blur_grid(geo, self.sigma_cells)
+            out_l[b, g["X"]] = x_grid[bsz + b]
+            out_l[b, g["Y"]] = y_l
+            out_l[b, g["Z"]] = depth_amplified(y_l, geo_l[3], cfg.z_lambda)
+            out_l[b, g["G"].start:] = geo_l
+            lane_change[b] = est.lane_change
+            signal[b] = sig
+            label = tasks[b] if tasks is not None else None
+            task[b] = task_index(label) if label is not None else f_task(est.lane_change, sig)
+            v = speeds[b] if speeds is not None else None
+            speed[b] = np.nan if v is None or not math.isfinite(float(v)) else float(v)
+            if keep_extras:
+                extras.append(FrameExtras(det, est, lead, brake, near, keyframes[b]))
+        return FeatureStack(
+            H=torch.from_numpy(out_h), L=torch.from_numpy(out_l), groups=dict(g),
+            task=torch.from_numpy(task), speed_kmh=torch.from_numpy(speed),
+            lane_change=torch.from_numpy(lane_change), signal=torch.from_numpy(signal),
+            extras={"frames": extras} if keep_extras else {},
+        )
+
+    def encode_frames(self, frames: Sequence[Frame], keep_extras: bool = False) -> FeatureStack:
+        """Encode consecutive :class:`Frame` s of the current video (task and speed from their metadata)."""
+        for f in frames:
+            if f.image is None:
+                raise ValueError(f"video {f.video!r} frame {f.index}: no pixels (loaded with load_image=False?)")
+        return self.encode_images([f.image for f in frames], [f.meta.task for f in frames],  # type: ignore[misc]
+                                  [f.meta.speed_kmh for f in frames], keep_extras=keep_extras)
+
+    def encode_video(self, video: Video, batch_size: int | None = None,
+                     keep_extras: bool = False) -> Iterator[tuple[list[int], FeatureStack]]:
+        """Every frame of ``video`` in order, ``batch_size`` frames at a time: ``(frame indices, stack)``."""
+        self.reset()
+        bs = batch_size or self.config.batch_size
+        batch: list[Frame] = []
+        for frame in video.frames():
+            batch.append(frame)
+            if len(batch) == bs:
+                yield [f.index for f in batch], self.encode_frames(batch, keep_extras)
+                batch = []
+        if batch:
+            yield [f.index for f in batch], self.encode_frames(batch, keep_extras)
+
+
+def near_of_boxes(boxes: np.ndarray, nearness: np.ndarray) -> np.ndarray:
+    """``[N]`` nearness of each box: the nearness map at its bottom-centre pixel (its road contact)."""
+    b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
+    if len(b) == 0:
+        return np.zeros(0)
+    h, w = nearness.shape
+    col = np.clip(((b[:, 0] + b[:, 2]) / 2).astype(int), 0, w - 1)
+    row = np.clip(np.ceil(b[:, 3]).astype(int) - 1, 0, h - 1)
+    return nearness[row, col].astype(np.float64)
+
+
+def describe(encoder: Encoder) -> dict[str, Any]:
+    """Facts about an encoder for cache metadata and logs."""
+    return {"hash": encoder.hash, "channels": encoder.channels, "grid": list(encoder.grid),
+            "shape": list(encoder.shape), "groups": {k: [v.start, v.stop] for k, v in encoder.groups.items()},
+            "config": encoder.config.model_dump(mode="json")}
