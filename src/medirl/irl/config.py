@@ -8,6 +8,12 @@ from pydantic import Field
 
 from medirl.config.base import StrictModel
 
+LossName = Literal["nll", "visitation"]
+
+
+def _both_losses() -> list[LossName]:
+    return ["nll", "visitation"]
+
 
 class IRLDemoConfig(StrictModel):
     """The gridworld reward-recovery demo (``medirl irl demo``)."""
@@ -21,8 +27,8 @@ class IRLDemoConfig(StrictModel):
     )
     num_demos: int = Field(200, ge=1, description="demonstrations sampled from the true reward's soft-optimal policy")
     reward_scale: float = Field(1.0, gt=0.0, description="peak magnitude of the true reward (nats per step)")
-    losses: list[Literal["nll", "visitation"]] = Field(
-        default_factory=lambda: ["nll", "visitation"], min_length=1,
+    losses: list[LossName] = Field(
+        default_factory=_both_losses, min_length=1,
         description="losses to learn with, each from a zero reward table",
     )
     lr: float = Field(0.1, gt=0.0, description="Adam learning rate on the reward table")
@@ -33,9 +39,13 @@ class IRLDemoConfig(StrictModel):
     log_every: int = Field(25, ge=1, description="learning-curve row every this many steps")
 
 
+def _demo_defaults() -> IRLDemoConfig:
+    return IRLDemoConfig()
+
+
 class IRLConfig(StrictModel):
     """Soft value iteration over the patch grid."""
 
     horizon: int = Field(30, ge=1, le=1000, description="finite horizon H in steps")
     discount: float = Field(0.98, gt=0.0, le=1.0, description="discount of the soft Bellman backup")
-    demo: IRLDemoConfig = Field(default_factory=IRLDemoConfig, description="the `medirl irl demo` recovery run")
+    demo: IRLDemoConfig = Field(default_factory=_demo_defaults, description="the `medirl irl demo` recovery run")

@@ -11,17 +11,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
 
 import torch
 from torch import Tensor
 
+from medirl.irl.config import LossName
 from medirl.irl.losses import maxent_gradient, trajectory_nll, visitation_matching_loss
 from medirl.irl.mdp import GridMDP
 from medirl.irl.soft_vi import soft_value_iteration, state_visitation
 from medirl.irl.trajectories import Trajectories, sample_trajectories, trajectory_counts
-
-LossName = Literal["nll", "visitation"]
 
 
 def synthetic_reward(mdp: GridMDP, scale: float, generator: torch.Generator) -> Tensor:
@@ -146,7 +144,7 @@ def recover_reward(
         if converged or step == max_steps:
             break
         optimiser.zero_grad()
-        objective.backward()
+        objective.backward()  # type: ignore[no-untyped-call]
         optimiser.step()
         step += 1
     return RecoveryResult(
