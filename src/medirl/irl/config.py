@@ -40,7 +40,7 @@ class IRLDemoConfig(StrictModel):
 
 
 def _demo_defaults() -> IRLDemoConfig:
-    return IRLDemoConfig()
+    return IRLDemoConfig.model_validate({})
 
 
 class IRLConfig(StrictModel):
