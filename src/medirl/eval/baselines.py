@@ -188,11 +188,14 @@ def spectral_residual(frame: NDArray[np.generic], work_size: int = 64,
                       blur_sigma: float = 3.0) -> FloatArray:
     """Hou & Zhang 2007: at ``work_size`` px (longer side), ``R = log|F| - h_3 * log|F|``,
     saliency ``|F^-1[exp(R + i phase F)]|^2`` smoothed by a Gaussian (``blur_sigma`` working
-    pixels), resized to the frame; values in [0, 1]."""
+    pixels), resized to the frame; values in [0, 1] (all 0 for a flat frame)."""
     H, W = _frame_shape(frame)
     scale = work_size / max(H, W)
     shape = (max(1, round(H * scale)), max(1, round(W * scale)))
-    spectrum = np.fft.fft2(resize_bilinear(_grey(frame), shape))
+    grey = resize_bilinear(_grey(frame), shape)
+    if grey.max() == grey.min():  # a flat image has no spectrum beyond DC and nothing salient
+        return np.zeros((H, W))
+    spectrum = np.fft.fft2(grey)
     log_amp = np.log(np.abs(spectrum) + 1e-12)
     residual = log_amp - ndimage.uniform_filter(log_amp, size=3, mode="wrap")
     sal = np.abs(np.fft.ifft2(np.exp(residual + 1j * np.angle(spectrum)))) ** 2

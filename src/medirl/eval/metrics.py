@@ -121,11 +121,18 @@ def _require_mass(gt: FloatArray) -> None:
 # --------------------------------------------------------------------------- map-based
 
 
+def _is_constant(m: FloatArray) -> bool:
+    # Decided on the values, not on a computed std, which rounding makes ~1e-17 instead of 0.
+    return bool(m.max() == m.min())
+
+
 def _cc(p: FloatArray, q: FloatArray) -> float:
-    pc, qc = p - p.mean(), q - q.mean()
-    denom = float(np.sqrt(np.vdot(pc, pc) * np.vdot(qc, qc)))
-    if denom == 0.0:  # a constant map correlates with nothing
+    if _is_constant(p) or _is_constant(q):  # a constant map correlates with nothing
         return 0.0
+    pc, qc = p - p.mean(), q - q.mean()
+    # Scale to max |deviation| 1 first (CC is scale-free) so tiny maps cannot underflow to 0/0.
+    pc, qc = pc / np.abs(pc).max(), qc / np.abs(qc).max()
+    denom = float(np.sqrt(np.vdot(pc, pc) * np.vdot(qc, qc)))
     return float(np.clip(np.vdot(pc, qc) / denom, -1.0, 1.0))
 
 
@@ -136,7 +143,7 @@ def _kld(p: FloatArray, q: FloatArray) -> float:
 
 def _minmax_distribution(m: FloatArray) -> FloatArray:
     lo, hi = m.min(), m.max()
-    if hi == lo:  # a constant map is the uniform distribution
+    if hi == lo:  # a constant map is the uniform distribution, not 0/0
         return np.full_like(m, 1.0 / m.size)
     return _as_distribution((m - lo) / (hi - lo))
 
@@ -147,7 +154,7 @@ def _sim(p: FloatArray, q: FloatArray) -> float:
 
 def _binarise_adaptive(m: FloatArray) -> NDArray[np.bool_]:
     # Achanta et al. 2009: pixels at or above twice the mean; a constant map selects nothing.
-    if m.max() == m.min():
+    if _is_constant(m):
         return np.zeros(m.shape, dtype=bool)
     out: NDArray[np.bool_] = m >= 2.0 * m.mean()
     return out
@@ -335,10 +342,10 @@ def nss(pred: NDArray[np.generic], fixations: NDArray[np.generic],
     idx = fixation_indices(fixations, shape)
     if idx.size == 0:
         raise ValueError("no fixations")
-    sd = p.std()
-    if sd == 0.0:
+    if _is_constant(p):
         return 0.0
-    return float(((p.ravel()[idx] - p.mean()) / sd).mean())
+    p = p / p.max()  # NSS is scale-free; this keeps the variance of tiny maps from underflowing
+    return float(((p.ravel()[idx] - p.mean()) / p.std()).mean())
 
 
 def information_gain(pred: NDArray[np.generic], fixations: NDArray[np.generic],
