@@ -104,7 +104,7 @@ class ScreenGeometry:
         u = self.eye_rays(pa[..., 0], pa[..., 1])
         v = self.eye_rays(qa[..., 0], qa[..., 1])
         cross = np.linalg.norm(np.cross(u, v), axis=-1)
-        return np.degrees(np.arctan2(cross, np.sum(u * v, axis=-1)))
+        return np.asarray(np.degrees(np.arctan2(cross, np.sum(u * v, axis=-1))))
 
     def angular_position(self, x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Fick angles (azimuth, elevation) in degrees of screen pixels, 0 at the screen centre."""

@@ -78,7 +78,7 @@ class MapCache:
         if not path.is_file():
             return None
         try:
-            return np.load(path, allow_pickle=False)
+            return np.asarray(np.load(path, allow_pickle=False))
         except (OSError, ValueError) as exc:
             raise OSError(f"MapCache: cannot read {path}: {exc} (delete it to recompute)") from exc
 

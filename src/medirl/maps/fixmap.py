@@ -72,7 +72,7 @@ def fixation_map(
         out = (gy * wts[:, None]).T @ gx
     total = out.sum()
     if total > 0:
-        return out / total
+        return np.asarray(out / total)
     if empty == "zeros":
         return out
     if empty == "uniform":
@@ -159,7 +159,9 @@ def mean_map(maps: Iterable[ArrayLike], shape: tuple[int, int] | None = None) ->
     for m in maps:
         arr = np.asarray(m, dtype=np.float64)
         if acc is None:
-            acc = MeanMap(arr.shape)  # type: ignore[arg-type]
+            if arr.ndim != 2:
+                raise ValueError(f"mean_map: maps must be [H, W], got shape {arr.shape}")
+            acc = MeanMap((arr.shape[0], arr.shape[1]))
         acc.add(arr)
     if acc is None:
         raise ValueError("mean_map: no maps given (pass shape to get a zero map)")

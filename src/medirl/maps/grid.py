@@ -30,7 +30,7 @@ def grid_mass(m: ArrayLike, grid: tuple[int, int]) -> np.ndarray:
     n, k = int(grid[0]), int(grid[1])
     rows = overlap_weights(arr.shape[0], n)  # [n, H]
     cols = overlap_weights(arr.shape[1], k)  # [m, W]
-    return rows @ arr @ cols.T
+    return np.asarray(rows @ arr @ cols.T)
 
 
 def cells_of_points(points: ArrayLike, shape: tuple[int, int], grid: tuple[int, int]) -> np.ndarray:
