@@ -9,6 +9,7 @@ from pydantic import Field
 
 from medirl.config.base import StrictModel, build_config
 from medirl.data.config import DataConfig
+from medirl.data.synthetic.config import SyntheticConfig
 from medirl.eval.config import EvalConfig
 from medirl.gaze.config import GazeConfig
 from medirl.irl.config import IRLConfig
@@ -23,6 +24,7 @@ class MedirlConfig(StrictModel):
 
     seed: int = Field(0, description="global seed")
     data: DataConfig = Field(default_factory=DataConfig)
+    synthetic: SyntheticConfig = Field(default_factory=SyntheticConfig)
     gaze: GazeConfig = Field(default_factory=GazeConfig)
     maps: MapsConfig = Field(default_factory=MapsConfig)
     perception: PerceptionConfig = Field(default_factory=PerceptionConfig)

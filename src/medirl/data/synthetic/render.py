@@ -1,0 +1,375 @@
+"""Pixels and exact annotations of a synthetic frame (numpy + OpenCV drawing, no per-pixel loops).
+
+Boxes are integer pixel rectangles ``[x0, y0, x1, y1]`` covering pixels ``x0 <= j < x1``,
+``y0 <= i < y1`` (the half-open convention of :mod:`medirl.data.types`), clipped to the
+frame. Lane lines are segments from where the marking enters the image at the bottom
+(or a side edge) to the vanishing point on the horizon, in float pixels.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import cv2
+import numpy as np
+
+from medirl.data.synthetic.scene import Scene, lane_of
+
+#: RGB of a lit brake light (bright, saturated: HSV S ~ 220, V ~ 250).
+BRAKE_LIT_RGB = (250, 38, 32)
+#: RGB of an unlit brake light (dark red: HSV V ~ 80, below the usual V >= 100 threshold).
+BRAKE_UNLIT_RGB = (80, 14, 12)
+LAMP_RGB = {"red": (255, 45, 35), "yellow": (255, 200, 40), "green": (60, 255, 130)}
+LAMP_OFF_RGB = (45, 42, 40)
+MARKING_W_M = 0.2
+Z_FAR_M = 250.0
+Z_VEHICLE_MIN_M = 3.0
+Z_VEHICLE_MAX_M = 180.0
+NIGHT_GAIN = 0.3
+_SHIFT = 4  # sub-pixel bits for cv2 polygons
+_MARGIN = 48  # extra background columns either side, for the yaw shift
+
+
+@dataclass
+class Style:
+    """Per-video look: static background, colours, lighting."""
+
+    background: np.ndarray  # [H, W + 2 * margin, 3] uint8 RGB
+    road: tuple[int, int, int]
+    marking: tuple[int, int, int]
+    shoulder: tuple[int, int, int]
+    glow: np.ndarray | None  # [H, W, 1] float32 additive headlight light at night
+    streaks: int  # rain streaks per frame
+    noise_std: float  # sensor noise, grey levels
+
+
+def make_style(scene: Scene, rng: np.random.Generator, rain_streaks: int, noise_std: float) -> Style:
+    """Draw the static background (sky, skyline, ground) and pick colours for ``scene``."""
+    cam = scene.camera
+    h, w = cam.height, cam.width + 2 * _MARGIN
+    hy = int(round(cam.horizon_y))
+    rain = scene.weather == "rain"
+    sky_top, sky_low = ((100, 150, 215), (185, 205, 230)) if not rain else ((120, 125, 132), (170, 173, 178))
+    ground = (95, 125, 70) if scene.kind == "highway" else (120, 118, 112)
+    img = np.empty((h, w, 3), np.uint8)
+    frac = np.linspace(0.0, 1.0, max(hy, 1))[:, None]
+    img[:hy] = (np.array(sky_top) * (1 - frac) + np.array(sky_low) * frac).astype(np.uint8)[:, None, :]
+    img[hy:] = ground
+    scale = cam.width / 256.0
+    if scene.kind == "urban":
+        x = 0
+        while x < w:
+            bw = int(rng.integers(int(8 * scale) + 1, int(36 * scale) + 2))
+            bh = int(rng.integers(int(4 * scale) + 1, int(min(hy, 30 * scale)) + 2))
+            grey = int(rng.integers(70, 170))
+            tint = rng.integers(-12, 12, size=3)
+            col = tuple(int(c) for c in np.clip(grey + tint, 0, 255))
+            img[max(0, hy - bh):hy, x:x + bw] = col
+            x += bw
+    else:
+        for _ in range(int(60 * scale) + 1):
+            cx = int(rng.integers(0, w))
+            r = int(rng.integers(int(2 * scale) + 1, int(8 * scale) + 2))
+            g = int(rng.integers(60, 110))
+            cv2.ellipse(img, (cx, hy), (r * 2, r), 0, 180, 360, (g // 2, g, g // 3), -1)
+    road = (98, 98, 102) if not rain else (72, 74, 78)
+    marking = (235, 235, 225) if not rain else (205, 205, 200)
+    glow = None
+    if scene.time_of_day == "night":
+        img = (img.astype(np.float32) * 0.35).astype(np.uint8)
+        yy, xx = np.mgrid[0:cam.height, 0:cam.width].astype(np.float32)
+        g = 150.0 * np.exp(-0.5 * (((xx - cam.width / 2) / (0.33 * cam.width)) ** 2
+                                   + ((yy - cam.height) / (0.28 * (cam.height - cam.horizon_y))) ** 2))
+        g[yy < cam.horizon_y] = 0.0
+        glow = g[..., None].astype(np.float32)
+    streaks = int(round(rain_streaks * (cam.width * cam.height) / (144 * 256))) if rain else 0
+    shoulder = (150, 150, 145) if scene.kind == "urban" else (88, 110, 62)
+    noise = noise_std * (2.0 if scene.time_of_day == "night" else 1.0)
+    return Style(img, road, marking, shoulder, glow, streaks, noise)
+
+
+def line_segment(x_m: float, scene: Scene, k: int) -> list[list[float]]:
+    """Segment of the road line ``x_m`` metres right of the camera: image entry point -> VP."""
+    cam = scene.camera
+    vp = float(scene.vp_x[k])
+    slope = x_m / cam.height_m  # dx / dy below the horizon
+    y0 = float(cam.height)
+    x0 = vp + slope * (y0 - cam.horizon_y)
+    if x0 < 0 or x0 > cam.width:
+        edge = 0.0 if x0 < 0 else float(cam.width)
+        y0 = cam.horizon_y + (edge - vp) / slope
+        x0 = edge
+    return [[round(x0, 2), round(y0, 2)], [round(vp, 2), round(cam.horizon_y, 2)]]
+
+
+def _quads(x_left: np.ndarray, x_right: np.ndarray, z0: np.ndarray, z1: np.ndarray, scene: Scene, k: int,
+           y_m0: np.ndarray | float = 0.0, y_m1: np.ndarray | float | None = None) -> np.ndarray:
+    """Projected quads ``[N, 4, 2]`` int32 (sub-pixel shifted) of ground strips or vertical posts."""
+    cam = scene.camera
+    vp = float(scene.vp_x[k])
+    if y_m1 is None:  # a strip on the road from z0 to z1
+        pts = [(x_left, z0, y_m0), (x_right, z0, y_m0), (x_right, z1, y_m0), (x_left, z1, y_m0)]
+    else:  # a vertical board at z0 from height y_m0 to y_m1
+        pts = [(x_left, z0, y_m0), (x_right, z0, y_m0), (x_right, z0, y_m1), (x_left, z0, y_m1)]
+    out = np.stack([np.stack([cam.col(x, z, vp), cam.row(z, y)], -1) for x, z, y in pts], 1)
+    out = np.clip(out, -4 * cam.width, 4 * cam.width)
+    return np.round(out * (1 << _SHIFT)).astype(np.int32)
+
+
+def _fill(img: np.ndarray, ids: np.ndarray, box: tuple[int, int, int, int], color: tuple[int, ...],
+          vid: int | None) -> None:
+    h, w = ids.shape
+    x0, y0, x1, y1 = max(box[0], 0), max(box[1], 0), min(box[2], w), min(box[3], h)
+    if x1 <= x0 or y1 <= y0:
+        return
+    img[y0:y1, x0:x1] = color
+    if vid is not None:
+        ids[y0:y1, x0:x1] = vid
+
+
+def _clip(box: tuple[int, int, int, int], w: int, h: int) -> list[int] | None:
+    x0, y0, x1, y1 = max(box[0], 0), max(box[1], 0), min(box[2], w), min(box[3], h)
+    return [x0, y0, x1, y1] if x1 > x0 and y1 > y0 else None
+
+
+def _rect(x0: float, x1: float, y0: float, y1: float, min_px: int = 0) -> tuple[int, int, int, int]:
+    a, b, c, d = int(round(x0)), int(round(x1)), int(round(y0)), int(round(y1))
+    return a, max(b, a + min_px), c, max(d, c + min_px)
+
+
+def _vehicle_parts(kind: str, x0: float, x1: float, yt: float, yb: float
+                   ) -> tuple[list[tuple[tuple[int, int, int, int], str]], list[tuple[int, int, int, int]]]:
+    """Body parts (box, paint) and the two brake-light boxes of a rear view, as pixel rects."""
+    w, h = x1 - x0, yb - yt
+
+    def r(fx0: float, fx1: float, fy0: float, fy1: float, min_px: int = 0) -> tuple[int, int, int, int]:
+        # fy measured upwards from the bottom, as a fraction of the height
+        a, b, c, d = _rect(x0 + fx0 * w, x0 + fx1 * w, yb - fy1 * h, yb - fy0 * h, min_px)
+        return a, c, b, d
+
+    if kind == "truck":
+        parts = [(r(0.0, 1.0, 0.12, 1.0), "body"), (r(0.49, 0.51, 0.2, 0.97), "dark"),
+                 (r(0.05, 0.3, 0.0, 0.15), "tyre"), (r(0.7, 0.95, 0.0, 0.15), "tyre"),
+                 (r(0.0, 1.0, 0.1, 0.17), "bumper"), (r(0.4, 0.6, 0.15, 0.21), "plate")]
+        lights = [r(0.04, 0.2, 0.22, 0.31, 1), r(0.8, 0.96, 0.22, 0.31, 1)]
+    else:
+        parts = [(r(0.04, 0.24, 0.0, 0.16), "tyre"), (r(0.76, 0.96, 0.0, 0.16), "tyre"),
+                 (r(0.0, 1.0, 0.1, 0.62), "body"), (r(0.0, 1.0, 0.1, 0.2), "bumper"),
+                 (r(0.38, 0.62, 0.23, 0.33), "plate"), (r(0.1, 0.9, 0.62, 1.0), "cabin"),
+                 (r(0.17, 0.83, 0.66, 0.92), "glass")]
+        lights = [r(0.05, 0.27, 0.42, 0.56, 1), r(0.73, 0.95, 0.42, 0.56, 1)]
+    return parts, lights
+
+
+def _paint(part: str, body: tuple[int, int, int]) -> tuple[int, ...]:
+    b = np.array(body, np.float32)
+    table = {"body": b, "cabin": b * 0.85, "bumper": b * 0.6, "dark": b * 0.5,
+             "tyre": np.array((22, 22, 24), np.float32), "plate": np.array((222, 222, 210), np.float32),
+             "glass": np.array((42, 52, 66), np.float32)}
+    return tuple(int(c) for c in table[part])
+
+
+def f_task(lane_change: bool, signal: bool) -> str:
+    """The paper's task rule: merging-in if c = 1, braking if c = 0 and a signal, else lane-keeping."""
+    if lane_change:
+        return "merging_in"
+    return "braking" if signal else "lane_keeping"
+
+
+def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
+                 ) -> tuple[np.ndarray, dict[str, Any]]:
+    """Frame ``k`` of ``scene`` as ``[H, W, 3]`` uint8 RGB and its annotation dict."""
+    cam = scene.camera
+    h, w = cam.height, cam.width
+    lw = scene.lane_width_m
+    vp = float(scene.vp_x[k])
+    ex = float(scene.ego_x[k])
+    off = int(round(vp - w / 2))
+    img = style.background[:, _MARGIN - off:_MARGIN - off + w].copy()
+    ids = np.full((h, w), -1, np.int32)
+    z_near = cam.z_bottom * 0.5
+    z_n = np.array([z_near])
+    z_f = np.array([Z_FAR_M])
+    left = -0.5 * lw - ex
+    right = (scene.n_lanes - 0.5) * lw - ex
+
+    def poly(quads: np.ndarray, color: tuple[int, ...]) -> None:
+        if len(quads):
+            cv2.fillPoly(img, list(quads), color, lineType=cv2.LINE_AA, shift=_SHIFT)
+
+    if scene.kind == "urban":
+        poly(_quads(np.array([left - 3.5]), np.array([right + 3.5]), z_n, z_f, scene, k), style.shoulder)
+    poly(_quads(np.array([left - 0.6]), np.array([right + 0.6]), z_n, z_f, scene, k), style.road)
+
+    # Lane markings: solid road edges, dashed lines between lanes (dashes move with the ego car).
+    bounds = [(i - 0.5) * lw - ex for i in range(scene.n_lanes + 1)]
+    half = MARKING_W_M / 2
+    edges = np.array([bounds[0], bounds[-1]])
+    poly(_quads(edges - half, edges + half, np.full(2, z_near), np.full(2, Z_FAR_M), scene, k), style.marking)
+    period, dash = (9.0, 3.0) if scene.kind == "urban" else (12.0, 4.0)
+    inner = np.array(bounds[1:-1])
+    if len(inner):
+        z0 = np.arange(0.0, 150.0, period) - float(scene.ego_s[k]) % period
+        z1 = z0 + dash
+        keep = z1 > z_near
+        z0, z1 = np.maximum(z0[keep], z_near), z1[keep]
+        xs = np.repeat(inner, len(z0))
+        poly(_quads(xs - half, xs + half, np.tile(z0, len(inner)), np.tile(z1, len(inner)), scene, k),
+             style.marking)
+    # Roadside posts every 25 m (motion cue).
+    zp = np.arange(0.0, 120.0, 25.0) + 25.0 - float(scene.ego_s[k]) % 25.0
+    zp = zp[zp > cam.z_bottom]
+    post_h = 4.0 if scene.kind == "urban" else 1.0
+    for side in (left - 1.2, right + 1.2):
+        xs = np.full(len(zp), side)
+        poly(_quads(xs - 0.08, xs + 0.08, zp, zp, scene, k, 0.0, post_h), (200, 200, 195))
+
+    # Objects, far to near, so that nearer ones occlude.
+    objects: list[tuple[float, str, int]] = []
+    for v in scene.vehicles:
+        z = float(v.s[k] - scene.ego_s[k])
+        if Z_VEHICLE_MIN_M < z < Z_VEHICLE_MAX_M:
+            objects.append((z, "vehicle", v.id))
+    for tl in scene.lights:
+        z = float(tl.s - scene.ego_s[k])
+        if 4.0 < z < 150.0:
+            objects.append((z, "light", tl.id))
+    objects.sort(key=lambda o: -o[0])
+    f = cam.focal_px
+    emissive: list[tuple[list[int], tuple[int, int, int], int]] = []
+    drawn: dict[int, int] = {}
+    veh_info: dict[int, dict[str, Any]] = {}
+    light_info: list[dict[str, Any]] = []
+    for z, what, oid in objects:
+        if what == "vehicle":
+            v = scene.vehicles[oid]
+            cx = float(cam.col(float(v.x[k]) - ex, z, vp))
+            bw, bh = f * v.width_m / z, f * v.height_m / z
+            yb = float(cam.row(z))
+            x0, x1, yt = cx - bw / 2, cx + bw / 2, yb - bh
+            shadow = _rect(x0 - 0.03 * bw, x1 + 0.03 * bw, yb - 0.03 * bh, yb + 0.04 * bh)
+            _fill(img, ids, (shadow[0], shadow[2], shadow[1], shadow[3]), (28, 28, 30), None)
+            parts, lights = _vehicle_parts(v.kind, x0, x1, yt, yb)
+            for box, part in parts:
+                _fill(img, ids, box, _paint(part, v.color), oid)
+            lit = bool(v.brake[k])
+            for box in lights:
+                _fill(img, ids, box, BRAKE_UNLIT_RGB, oid)
+            full = _rect(x0, x1, yt, yb)
+            box = _clip((full[0], full[2], full[1], full[3]), w, h)
+            if box is None:
+                continue
+            drawn[oid] = int((ids[box[1]:box[3], box[0]:box[2]] == oid).sum())
+            clipped = [c for c in (_clip(b, w, h) for b in lights) if c is not None]
+            if lit:
+                emissive += [(c, BRAKE_LIT_RGB, oid) for c in clipped]
+            lane_idx = lane_of(float(v.x[k]), lw, scene.n_lanes)
+            veh_info[oid] = {"id": oid, "box": box, "lane_index": lane_idx, "lit": lit, "lights": clipped,
+                             "kind": v.kind, "distance_m": round(z, 2)}
+        else:
+            tl = scene.lights[oid]
+            xc = float(cam.col(tl.x - ex, z, vp))
+            pw, ph = f * 0.8 / z, f * 2.0 / z  # housing 0.8 x 2.0 m (oversized so it is visible)
+            yc = float(cam.row(z, 5.5))
+            pole_x = float(cam.col(right + 1.0, z, vp))
+            pole = _rect(pole_x - f * 0.1 / z, pole_x + f * 0.1 / z, float(cam.row(z, 6.3)), float(cam.row(z)), 1)
+            _fill(img, ids, (pole[0], pole[2], pole[1], pole[3]), (58, 58, 60), None)
+            arm = _rect(min(xc, pole_x), max(xc, pole_x), float(cam.row(z, 6.3)), float(cam.row(z, 6.15)), 1)
+            _fill(img, ids, (arm[0], arm[2], arm[1], arm[3]), (58, 58, 60), None)
+            hb = _rect(xc - pw / 2, xc + pw / 2, yc - ph / 2, yc + ph / 2, 1)
+            housing = (hb[0], hb[2], hb[1], hb[3])
+            _fill(img, ids, housing, (25, 25, 27), -2)
+            state = tl.state[k]
+            lamps = {}
+            for n_lamp, name in enumerate(("red", "yellow", "green")):
+                lb = _rect(xc - 0.32 * pw, xc + 0.32 * pw, yc - ph / 2 + (0.06 + n_lamp * 0.31) * ph,
+                           yc - ph / 2 + (0.31 + n_lamp * 0.31) * ph, 1)
+                lamp = (lb[0], lb[2], lb[1], lb[3])
+                _fill(img, ids, lamp, LAMP_OFF_RGB, -2)
+                lamps[name] = lamp
+            box = _clip(housing, w, h)
+            lamp_box = _clip(lamps[state], w, h)
+            if box is not None:
+                if lamp_box is not None:
+                    emissive.append((lamp_box, LAMP_RGB[state], -2))
+                light_info.append({"id": tl.id, "box": box, "state": state, "lamp": lamp_box,
+                                   "distance_m": round(z, 2)})
+
+    # Lighting and weather act on the scene; lamps are emissive and drawn after.
+    img = img.astype(np.float32)
+    if style.glow is not None:
+        img = img * NIGHT_GAIN + style.glow * (img / 255.0 + 0.15)
+    if style.streaks:
+        layer = np.zeros((h, w), np.uint8)
+        x = rng.integers(0, w, style.streaks)
+        y = rng.integers(0, h, style.streaks)
+        length = rng.integers(3, 9, style.streaks) * (w / 256.0)
+        for xi, yi, li in zip(x, y, length, strict=True):
+            cv2.line(layer, (int(xi), int(yi)), (int(xi + 0.25 * li), int(yi + li)), 255, 1, cv2.LINE_AA)
+        a = layer[..., None].astype(np.float32) * (0.35 / 255.0)
+        img = img * (0.88 * (1 - a)) + (200.0 * a + 14.0)
+    for box, color, owner in emissive:
+        region = img[box[1]:box[3], box[0]:box[2]]
+        region[ids[box[1]:box[3], box[0]:box[2]] == owner] = color
+    if style.noise_std > 0:
+        img = img + rng.standard_normal(img.shape, dtype=np.float32) * style.noise_std
+    frame = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+    # Annotation.
+    ego_lane = scene.ego_lane(k)
+    lead_id = None
+    lead_z = np.inf
+    for oid, info in veh_info.items():
+        if info["lane_index"] == ego_lane and info["distance_m"] < lead_z:
+            lead_id, lead_z = oid, info["distance_m"]
+    vehicles = []
+    for oid in sorted(veh_info):
+        info = veh_info[oid]
+        v = scene.vehicles[oid]
+        b = info["box"]
+        visible = int((ids[b[1]:b[3], b[0]:b[2]] == oid).sum())
+        if visible == 0:
+            continue
+        onset = bool(v.brake[k]) and (k == 0 or not bool(v.brake[k - 1]))
+        vehicles.append({
+            "id": oid, "box": b, "lane": int(np.clip(info["lane_index"] - ego_lane, -1, 1)),
+            "lane_index": info["lane_index"], "lead": oid == lead_id, "brake_lit": info["lit"],
+            "brake_lights": info["lights"],
+            "brake_lights_visible": [round(float((ids[c[1]:c[3], c[0]:c[2]] == oid).mean()), 3)
+                                     for c in info["lights"]],
+            "brake_onset": onset, "kind": info["kind"], "distance_m": info["distance_m"],
+            "visible": round(visible / max(drawn[oid], 1), 3),
+        })
+    if lead_id is not None and not any(v["id"] == lead_id for v in vehicles):
+        lead_id = None
+    lc = bool(scene.lane_change[k])
+    direction = int(scene.lane_change_dir[k])
+    signal = bool(light_info)
+    left_b, right_b = (ego_lane - 0.5) * lw - ex, (ego_lane + 0.5) * lw - ex
+    target = None
+    if direction:  # planning or changing lanes: the lane the manoeuvre ends in
+        j = lane_of(float(scene.ego_x[-1]), lw, scene.n_lanes)
+        target = {"index": j, "left": line_segment((j - 0.5) * lw - ex, scene, k),
+                  "right": line_segment((j + 0.5) * lw - ex, scene, k)}
+    ann = {
+        "frame": k,
+        "time": round(k / scene.fps, 4),
+        "task": f_task(lc, signal),
+        "video_task": scene.task,
+        "speed_kmh": round(float(scene.ego_v[k]) * 3.6, 3),
+        "lane_change": int(lc),
+        "lane_change_direction": direction,
+        "signal": int(signal),
+        "vanishing_point": [round(vp, 2), round(cam.horizon_y, 2)],
+        "ego_lane": {"index": ego_lane, "left": line_segment(left_b, scene, k),
+                     "right": line_segment(right_b, scene, k)},
+        "target_lane": target,
+        "lanes": [line_segment(b, scene, k) for b in bounds],
+        "lane_kinds": ["solid"] + ["dashed"] * (len(bounds) - 2) + ["solid"],
+        "vehicles": vehicles,
+        "lead_id": lead_id,
+        "traffic_lights": light_info,
+    }
+    return frame, ann
+

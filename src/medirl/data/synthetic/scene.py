@@ -1,0 +1,373 @@
+"""Scenario sampling and kinematics of the synthetic world (no pixels here).
+
+World frame: ``s`` metres along the road (forward), ``x`` metres across it (right),
+lane ``j`` centred at ``x = j * lane_width``. Every vehicle, the ego car included,
+follows the Intelligent Driver Model (Treiber et al. 2000) behind the nearest
+vehicle ahead in its lane and, in braking videos, a red or yellow traffic light's stop
+line. Brake lights are lit while a vehicle decelerates harder than
+:data:`BRAKE_ON_MPS2` and stay lit until it accelerates again (held at a standstill).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from medirl.data.synthetic.config import SyntheticConfig
+
+#: Deceleration (m/s^2, positive = slowing) above which brake lights switch on.
+BRAKE_ON_MPS2 = 0.9
+#: Acceleration (m/s^2) above which lit brake lights switch off again.
+BRAKE_OFF_MPS2 = 0.1
+#: Strongest deceleration any vehicle applies, m/s^2.
+MAX_DECEL_MPS2 = 8.0
+#: Distance from the camera to the front of the ego car's bonnet, metres.
+EGO_BONNET_M = 2.0
+
+#: Vehicle kinds: (width m, height m, length m, relative frequency).
+VEHICLE_KINDS: dict[str, tuple[float, float, float, float]] = {
+    "car": (1.8, 1.45, 4.5, 0.6),
+    "suv": (1.9, 1.75, 4.8, 0.28),
+    "truck": (2.5, 3.2, 10.0, 0.12),
+}
+#: Body colours (RGB); no red or orange body, so red pixels on a vehicle are its lights.
+BODY_COLORS: tuple[tuple[int, int, int], ...] = (
+    (235, 235, 235), (190, 192, 196), (120, 122, 128), (35, 36, 40), (30, 50, 110),
+    (60, 100, 170), (40, 80, 60), (200, 190, 160), (90, 70, 110), (150, 160, 120),
+)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Pinhole camera over a flat road; ``vp_x`` is supplied per frame (yaw and drift)."""
+
+    width: int
+    height: int
+    focal_px: float
+    horizon_y: float
+    height_m: float
+
+    def row(self, z: np.ndarray | float, y_m: np.ndarray | float = 0.0) -> np.ndarray:
+        """Image row of a point ``y_m`` metres above the road, ``z`` metres ahead."""
+        return self.horizon_y + self.focal_px * (self.height_m - np.asarray(y_m)) / np.asarray(z)
+
+    def col(self, x_m: np.ndarray | float, z: np.ndarray | float, vp_x: float) -> np.ndarray:
+        """Image column of a point ``x_m`` metres right of the camera, ``z`` metres ahead."""
+        return vp_x + self.focal_px * np.asarray(x_m) / np.asarray(z)
+
+    @property
+    def z_bottom(self) -> float:
+        """Distance (m) of the road point seen at the image's bottom edge."""
+        return self.focal_px * self.height_m / (self.height - self.horizon_y)
+
+
+@dataclass
+class VehicleTrack:
+    """One other vehicle over the video: arrays ``[T]`` of rear position, lateral position, state."""
+
+    id: int
+    kind: str
+    color: tuple[int, int, int]
+    width_m: float
+    height_m: float
+    length_m: float
+    s: np.ndarray  # [T] m, rear bumper along the road
+    x: np.ndarray  # [T] m, lateral centre
+    v: np.ndarray  # [T] m/s
+    brake: np.ndarray  # [T] bool, brake lights lit
+    role: str = "other"  # "lead" (planned lead), "target" (in a merge's target lane), "cut_in", "other"
+
+
+@dataclass
+class TrafficLightTrack:
+    """A traffic light on a cantilever over the right road edge; ``state`` per frame."""
+
+    id: int
+    s: float  # m along the road
+    x: float  # m lateral position of the housing centre
+    state: list[str]  # [T] "green" | "yellow" | "red"
+    stop_line_s: float
+
+
+@dataclass
+class Scene:
+    """Everything that happens in one synthetic video, frame by frame (``T`` frames)."""
+
+    name: str
+    task: str
+    fps: float
+    camera: Camera
+    n_lanes: int
+    lane_width_m: float
+    time_of_day: str  # "day" | "night"
+    weather: str  # "clear" | "rain"
+    kind: str  # "urban" | "highway"
+    ego_s: np.ndarray  # [T] m
+    ego_x: np.ndarray  # [T] m lateral camera position
+    ego_v: np.ndarray  # [T] m/s
+    lane_change: np.ndarray  # [T] bool, ego lateral offset moving
+    lane_change_dir: np.ndarray  # [T] int, -1 left / +1 right while changing (and while planning), else 0
+    vp_x: np.ndarray  # [T] px
+    vehicles: list[VehicleTrack]
+    lights: list[TrafficLightTrack]
+    style_seed: int  # seeds the static background and per-frame noise
+    events: dict[str, float] = field(default_factory=dict)  # named event times, seconds
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.ego_s)
+
+    def ego_lane(self, k: int) -> int:
+        """Index of the lane the ego car is in at frame ``k`` (by its lateral centre)."""
+        return lane_of(float(self.ego_x[k]), self.lane_width_m, self.n_lanes)
+
+
+def lane_of(x: float, lane_width: float, n_lanes: int) -> int:
+    """Lane index whose centre is nearest to lateral position ``x`` (m)."""
+    return int(min(max(round(x / lane_width), 0), n_lanes - 1))
+
+
+def smoothstep(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
+    """Cosine ramp 0 -> 1 over ``[t0, t1]`` (lateral profile of a lane change)."""
+    u = np.clip((t - t0) / max(t1 - t0, 1e-9), 0.0, 1.0)
+    return 0.5 - 0.5 * np.cos(np.pi * u)
+
+
+def idm_accel(v: float, v0: float, gap: float, dv: float, a_max: float, b: float, t_head: float,
+              s0: float) -> float:
+    """Intelligent Driver Model acceleration (m/s^2).
+
+    ``gap`` m to the obstacle ahead (``inf`` when free), ``dv = v - v_leader`` m/s.
+    ``a = a_max [1 - (v/v0)^4 - (s*/gap)^2]``, ``s* = s0 + v T + v dv / (2 sqrt(a_max b))``.
+    """
+    free = 1.0 - (v / max(v0, 0.1)) ** 4
+    if not math.isfinite(gap):
+        return a_max * free
+    s_star = s0 + max(0.0, v * t_head + v * dv / (2.0 * math.sqrt(a_max * b)))
+    return a_max * (free - (s_star / max(gap, 0.1)) ** 2)
+
+
+@dataclass
+class _Agent:
+    """Mutable simulation state of one vehicle (the ego car is agent 0)."""
+
+    s: float
+    v: float
+    v0: float
+    length: float
+    a_max: float
+    b: float
+    t_head: float
+    s0: float
+    reaction_s: float  # delay before reacting to a light change
+    x_of_t: np.ndarray  # [T] lateral positions (precomputed profile)
+    forced: list[tuple[float, float, float]] = field(default_factory=list)  # (t_on, t_off, decel)
+    ignores_light: bool = False
+    lit: bool = False
+
+
+def _simulate(agents: list[_Agent], lights: list[TrafficLightTrack], n_frames: int, fps: float,
+              lane_width: float, n_lanes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Integrate all agents with explicit Euler steps of ``1/fps``; returns s, v, lit ``[N, T]``."""
+    dt = 1.0 / fps
+    n = len(agents)
+    s_out = np.zeros((n, n_frames))
+    v_out = np.zeros((n, n_frames))
+    lit_out = np.zeros((n, n_frames), dtype=bool)
+    for k in range(n_frames):
+        t = k * dt
+        for i, ag in enumerate(agents):
+            s_out[i, k], v_out[i, k], lit_out[i, k] = ag.s, ag.v, ag.lit
+        lanes = [lane_of(float(ag.x_of_t[k]), lane_width, n_lanes) for ag in agents]
+        accels = []
+        for i, ag in enumerate(agents):
+            front = ag.s + (EGO_BONNET_M if i == 0 else ag.length)
+            gap, dv = math.inf, 0.0
+            for j, other in enumerate(agents):
+                if j == i or lanes[j] != lanes[i]:
+                    continue
+                # The ego car's rear is about a car length behind its camera.
+                g = (other.s - 2.5 if j == 0 else other.s) - front
+                if 0.0 < g < gap:  # vehicles alongside (mid lane change) are not followed
+                    gap, dv = g, ag.v - other.v
+            for light in lights:
+                seen = light.state[max(0, min(n_frames - 1, int(round((t - ag.reaction_s) * fps))))]
+                g = light.stop_line_s - front
+                if seen != "green" and not ag.ignores_light and 0 < g < gap:
+                    gap, dv = g, ag.v
+            a = idm_accel(ag.v, ag.v0, gap, dv, ag.a_max, ag.b, ag.t_head, ag.s0)
+            for t_on, t_off, decel in ag.forced:
+                if t_on <= t < t_off:
+                    a = min(a, -decel)
+            accels.append(max(a, -MAX_DECEL_MPS2))
+        for ag, a in zip(agents, accels, strict=True):
+            if a < -BRAKE_ON_MPS2:
+                ag.lit = True
+            elif a > BRAKE_OFF_MPS2:
+                ag.lit = False
+            ag.v = max(0.0, ag.v + a * dt)
+            ag.s += ag.v * dt
+    return s_out, v_out, lit_out
+
+
+def _lane_profile(t: np.ndarray, lane_from: int, lane_to: int, t0: float, t1: float, lane_width: float,
+                  offset: float) -> np.ndarray:
+    return (lane_from + (lane_to - lane_from) * smoothstep(t, t0, t1)) * lane_width + offset
+
+
+def build_scene(name: str, task: str, rng: np.random.Generator, cfg: SyntheticConfig) -> Scene:
+    """Sample one video's scenario for ``task`` and simulate it (pure function of ``rng``)."""
+    fps = cfg.fps
+    duration = float(rng.uniform(*cfg.duration_s))
+    n_frames = max(2, int(round(duration * fps)))
+    t = np.arange(n_frames) / fps
+    duration = n_frames / fps
+    lw = cfg.lane_width_m
+    focal = cfg.width / (2.0 * math.tan(math.radians(cfg.fov_deg) / 2.0))
+    camera = Camera(cfg.width, cfg.height, focal, float(rng.uniform(*cfg.horizon)) * cfg.height,
+                    cfg.camera_height_m)
+    kind = "urban" if rng.random() < cfg.urban_prob else "highway"
+    if task == "braking" and rng.random() < 0.7:
+        kind = "urban"  # signalised junctions are mostly urban
+    time_of_day = "night" if rng.random() < cfg.night_prob else "day"
+    weather = "rain" if rng.random() < cfg.rain_prob else "clear"
+    lo_lanes = max(cfg.lanes[0], 2 if task == "merging_in" else 1)
+    n_lanes = int(rng.integers(lo_lanes, max(lo_lanes, cfg.lanes[1]) + 1))
+    v_base = float(rng.uniform(8.5, 15.0) if kind == "urban" else rng.uniform(19.0, 30.0))  # m/s
+    events: dict[str, float] = {}
+
+    # Ego lane plan.
+    lane0 = int(rng.integers(0, n_lanes))
+    lane1 = lane0
+    lc_t0 = lc_t1 = math.inf
+    if task == "merging_in":
+        dirs = [d for d in (-1, 1) if 0 <= lane0 + d < n_lanes]
+        lane1 = lane0 + int(rng.choice(dirs))
+        lc_t0 = float(rng.uniform(0.25, 0.45)) * duration
+        lc_t1 = min(lc_t0 + float(rng.uniform(1.2, 2.0)), duration - 0.5 / fps)
+        events.update(lane_change_start=lc_t0, lane_change_end=lc_t1)
+    ego_x = _lane_profile(t, lane0, lane1, lc_t0, lc_t1, lw, 0.0) if task == "merging_in" \
+        else np.full(n_frames, lane0 * lw)
+    lane_change = (t >= lc_t0) & (t < lc_t1)
+    plan_dir = np.zeros(n_frames, dtype=np.int64)
+    if task == "merging_in":
+        plan_dir[(t >= lc_t0 - 1.2) & (t < lc_t1)] = lane1 - lane0
+    allowed = [j for j in range(max(lane0, lane1) - 1, min(lane0, lane1) + 2) if 0 <= j < n_lanes]
+
+    def vehicle_spec() -> tuple[str, float, float, float]:
+        kinds = list(VEHICLE_KINDS)
+        probs = np.array([VEHICLE_KINDS[k][3] for k in kinds])
+        k_name = str(rng.choice(kinds, p=probs / probs.sum()))
+        w, h, length, _ = VEHICLE_KINDS[k_name]
+        return k_name, w * float(rng.uniform(0.95, 1.05)), h * float(rng.uniform(0.95, 1.05)), length
+
+    has_lead = task == "braking" or rng.random() < cfg.lead_prob
+    # Behind a leader at v_base the ego wants 25% more, which sets its following gap.
+    agents: list[_Agent] = [_Agent(
+        s=0.0, v=v_base, v0=v_base * (1.25 if has_lead or task == "merging_in" else 1.0), length=4.5, a_max=1.8, b=2.5, t_head=0.9, s0=5.0,
+        reaction_s=0.6, x_of_t=ego_x,
+    )]
+    meta: list[tuple[str, float, float, float, str]] = []  # kind, w, h, length, role
+
+    def add(s: float, v: float, v0: float, x_of_t: np.ndarray, role: str) -> _Agent:
+        k_name, w, h, length = vehicle_spec()
+        if role == "lead" and k_name == "truck" and rng.random() < 0.6:
+            k_name, (w, h, length, _) = "car", VEHICLE_KINDS["car"]
+        ag = _Agent(s=s, v=v, v0=v0, length=length, a_max=float(rng.uniform(1.2, 2.0)),
+                    b=float(rng.uniform(2.0, 3.0)), t_head=float(rng.uniform(1.0, 1.5)), s0=2.0,
+                    reaction_s=float(rng.uniform(0.3, 0.8)), x_of_t=x_of_t)
+        agents.append(ag)
+        meta.append((k_name, w, h, length, role))
+        return ag
+
+    def lane_x(j: int) -> np.ndarray:
+        return np.full(n_frames, j * lw + float(rng.uniform(-0.25, 0.25)))
+
+    # Equilibrium IDM gap of the ego behind a leader at the ego's speed (v0 = 1.25 v).
+    eq_gap = (5.0 + 0.9 * v_base) / math.sqrt(1 - 0.8**4) + EGO_BONNET_M
+    lights: list[TrafficLightTrack] = []
+    if has_lead and task != "merging_in":
+        lead_gap = eq_gap * float(rng.uniform(0.75, 1.1))
+        lead = add(lead_gap, v_base, v_base, lane_x(lane0), "lead")
+        if task == "lane_keeping" and rng.random() < cfg.brake_tap_prob:
+            t_on = float(rng.uniform(0.25, 0.7)) * duration
+            lead.forced.append((t_on, t_on + float(rng.uniform(0.5, 1.2)), float(rng.uniform(1.5, 2.5))))
+            events["brake_tap"] = t_on
+        if task == "braking":
+            # The light turns yellow so that the lead reacts at t_on and stops comfortably.
+            t_on = float(rng.uniform(0.25, 0.45)) * duration
+            t_yellow = max(0.0, t_on - lead.reaction_s)
+            decel = float(rng.uniform(2.0, 3.2))
+            line = lead.s + v_base * t_on + lead.length + v_base**2 / (2 * decel) + lead.s0
+            t_red = t_yellow + 2.0
+            t_green = t_on + float(rng.uniform(2.5, 4.5))
+            state = ["green" if (tt < t_yellow or tt >= t_green) else ("yellow" if tt < t_red else "red")
+                     for tt in t]
+            lights.append(TrafficLightTrack(0, line + 2.0, (n_lanes - 0.5) * lw - 0.6, state, line))
+            events.update(light_yellow=t_yellow, light_red=t_red, light_green=t_green, expected_brake=t_on)
+    if task == "merging_in":
+        # A vehicle in the target lane ahead (the gap the ego merges into is behind it) and a
+        # slower lead in the current lane (the reason to change lanes).
+        add(eq_gap * float(rng.uniform(0.9, 1.6)), v_base * 1.05, v_base * 1.05, lane_x(lane1), "target")
+        if rng.random() < 0.7:
+            add(eq_gap * float(rng.uniform(0.8, 1.2)), v_base * 0.85, v_base * 0.85, lane_x(lane0), "lead")
+    if task == "lane_keeping" and rng.random() < cfg.cut_in_prob:
+        sides = [j for j in allowed if j != lane0]
+        if sides:
+            j = int(rng.choice(sides))
+            t0 = float(rng.uniform(0.2, 0.5)) * duration
+            prof = _lane_profile(t, j, lane0, t0, t0 + float(rng.uniform(1.5, 2.5)), lw, 0.0)
+            add(eq_gap * float(rng.uniform(0.5, 0.7)), v_base * 0.97, v_base * 0.97, prof, "cut_in")
+            events["cut_in_start"] = t0
+            if has_lead:
+                agents[1].s += 15.0  # room for the merging vehicle
+    n_other = int(rng.integers(cfg.other_vehicles[0], cfg.other_vehicles[1] + 1))
+    for _ in range(n_other):
+        sides = [j for j in allowed if j != lane0] or allowed
+        j = int(rng.choice(sides))
+        overtaking = rng.random() < 0.3
+        v = v_base * (float(rng.uniform(1.1, 1.3)) if overtaking else float(rng.uniform(0.85, 1.1)))
+        s = float(rng.uniform(-25.0, -6.0)) if overtaking else float(rng.uniform(6.0, 80.0))
+        # Keep vehicles of one lane apart by about their following distance, and the
+        # target lane of a merge free around the ego car.
+        same = [a.s for a in agents[1:] if lane_of(float(a.x_of_t[0]), lw, n_lanes) == j]
+        spacing = 8.0 + 1.2 * v
+        if any(abs(s - o) < spacing for o in same) or j == lane0:
+            continue
+        if task == "merging_in" and j == lane1 and -30.0 < s < eq_gap:
+            continue
+        add(s, v, v, lane_x(j), "other")
+    if lights:
+        # Vehicles that could not stop comfortably at the stop line drive on.
+        line = lights[0].stop_line_s
+        t_y = events["light_yellow"]
+        for ag in agents[1:]:
+            d = line - (ag.s + ag.v * (t_y + ag.reaction_s)) - ag.length
+            ag.ignores_light = d <= 0 or ag.v**2 / (2 * max(d, 1e-3)) > 4.5
+
+    s, v, lit = _simulate(agents, lights, n_frames, fps, lw, n_lanes)
+    vehicles = []
+    for i, (ag, (k_name, w, h, length, role)) in enumerate(zip(agents[1:], meta, strict=True)):
+        color = BODY_COLORS[int(rng.integers(0, len(BODY_COLORS)))]
+        vehicles.append(VehicleTrack(i, k_name, color, w, h, length, s[i + 1], ag.x_of_t, v[i + 1],
+                                     lit[i + 1], role))
+
+    # Vanishing point: slow drift (road curvature) plus yaw while moving sideways
+    # (a lateral velocity u at speed v turns the heading by about u / v).
+    scale = cfg.width / 256.0
+    period = float(rng.uniform(4.0, 9.0))
+    phase = float(rng.uniform(0, 2 * math.pi))
+    drift = cfg.vp_drift_px * scale * np.sin(2 * math.pi * t / period + phase)
+    lat_vel = np.gradient(ego_x, 1.0 / fps) if n_frames > 1 else np.zeros(n_frames)
+    yaw_px = np.clip(-focal * lat_vel / np.maximum(v[0], 3.0), -0.06 * cfg.width, 0.06 * cfg.width)
+    vp_x = cfg.width / 2.0 + drift + yaw_px
+
+    return Scene(
+        name=name, task=task, fps=fps, camera=camera, n_lanes=n_lanes, lane_width_m=lw,
+        time_of_day=time_of_day, weather=weather, kind=kind,
+        ego_s=s[0], ego_x=ego_x, ego_v=v[0], lane_change=lane_change, lane_change_dir=plan_dir,
+        vp_x=vp_x, vehicles=vehicles, lights=lights, style_seed=int(rng.integers(0, 2**31 - 1)),
+        events=events,
+    )

@@ -1,0 +1,304 @@
+"""The synthetic dash-cam world: determinism, file contract, annotation truth, drivers' attention."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from medirl.config.base import ConfigError, build_config
+from medirl.config.root import MedirlConfig
+from medirl.data.synthetic import SyntheticConfig
+from medirl.data.synthetic.checks import brake_light_attention
+from medirl.data.synthetic.drivers import _line_x
+from medirl.data.synthetic.generate import (
+    FIXATION_HEADER,
+    FRAMES_HEADER,
+    META_HEADER,
+    assign_splits,
+    driver_pool,
+    generate_dataset,
+    render_video,
+)
+from medirl.data.synthetic.render import BRAKE_LIT_RGB, BRAKE_UNLIT_RGB
+
+SMALL = SyntheticConfig(duration_s=(2.0, 3.0), drivers=3)
+
+
+def _tree_hash(root: Path) -> dict[str, str]:
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def small_set(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return generate_dataset(tmp_path_factory.mktemp("synth") / "a", 4, seed=11, config=SMALL)
+
+
+def test_same_seed_same_bytes_other_seed_differs(small_set: Path, tmp_path: Path) -> None:
+    again = generate_dataset(tmp_path / "b", 4, seed=11, config=SMALL)
+    other = generate_dataset(tmp_path / "c", 4, seed=12, config=SMALL)
+    h_a, h_b, h_c = _tree_hash(small_set), _tree_hash(again), _tree_hash(other)
+    assert h_a == h_b
+    assert len(h_a) > 20
+    shared = set(h_a) & set(h_c)
+    assert h_a["fixations.csv"] != h_c["fixations.csv"]
+    assert sum(h_a[p] != h_c[p] for p in shared) > 0.9 * len(shared)
+
+
+def test_video_does_not_depend_on_dataset_size(small_set: Path, tmp_path: Path) -> None:
+    bigger = generate_dataset(tmp_path / "d", 6, seed=11, config=SMALL)
+    a, b = _tree_hash(small_set), _tree_hash(bigger)
+    frames = [p for p in a if p.startswith("videos/")]
+    assert frames and all(a[p] == b[p] for p in frames)
+    assert all(a[p] == b[p] for p in a if p.startswith("annotations/"))
+
+
+def test_refuses_to_overwrite_unless_asked(small_set: Path) -> None:
+    with pytest.raises(FileExistsError, match="already holds a dataset"):
+        generate_dataset(small_set, 1, seed=11, config=SMALL)
+
+
+def _read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        return list(reader.fieldnames or []), list(reader)
+
+
+def test_file_contract(small_set: Path) -> None:
+    header, meta = _read_csv(small_set / "meta.csv")
+    assert tuple(header) == META_HEADER
+    assert [m["task"] for m in meta] == ["lane_keeping", "merging_in", "braking", "lane_keeping"]
+    fix_header, fixations = _read_csv(small_set / "fixations.csv")
+    assert tuple(fix_header) == FIXATION_HEADER
+    fr_header, frames = _read_csv(small_set / "frames.csv")
+    assert tuple(fr_header) == FRAMES_HEADER
+    manifest = json.loads((small_set / "manifest.json").read_text())
+    assert manifest["seed"] == 11 and manifest["counts"]["videos"] == 4
+    assert manifest["counts"]["frames"] == len(frames)
+    assert manifest["counts"]["fixation_rows"] == len(fixations)
+    assert SyntheticConfig.model_validate(manifest["config"]) == SMALL
+    for m in meta:
+        name = m["video"]
+        pngs = sorted((small_set / "videos" / name).glob("*.png"))
+        assert [p.name for p in pngs] == [f"{k:06d}.png" for k in range(len(pngs))]
+        assert 2.0 * 15 - 1 <= len(pngs) <= 3.0 * 15 + 1
+        img = cv2.imread(str(pngs[0]))
+        assert img.shape == (144, 256, 3)
+        lines = (small_set / "annotations" / f"{name}.jsonl").read_text().splitlines()
+        anns = [json.loads(line) for line in lines]
+        assert [a["frame"] for a in anns] == list(range(len(pngs)))
+        speeds = [float(r["speed_kmh"]) for r in frames if r["video"] == name]
+        assert speeds == pytest.approx([a["speed_kmh"] for a in anns], abs=1e-3)
+        assert float(m["speed_kmh"]) == pytest.approx(np.mean(speeds), abs=1e-2)
+        assert m["fps"] == "15" and m["split"] in ("train", "val", "test")
+        rows = [r for r in fixations if r["video"] == name]
+        assert {r["observer"] for r in rows} == {"driver00", "driver01", "driver02"}
+        for r in rows:
+            x, y, k = float(r["x"]), float(r["y"]), int(r["frame"])
+            onset, dur = float(r["onset"]), float(r["duration"])
+            assert 0 <= x < 256 and 0 <= y < 144 and 0 <= k < len(pngs)
+            assert onset <= k / 15 + 1e-4 < onset + dur + 1e-4  # the frame is shown during the fixation
+            assert 0.1 - 1e-4 <= dur <= 0.4 + 1e-4
+
+
+def test_fixation_rows_are_fixations_times_frames(small_set: Path) -> None:
+    _, fixations = _read_csv(small_set / "fixations.csv")
+    per_fix: dict[tuple[str, str, str], list[int]] = defaultdict(list)
+    for r in fixations:
+        per_fix[(r["video"], r["observer"], r["onset"])].append(int(r["frame"]))
+    for (video, _obs, onset), ks in per_fix.items():
+        dur = float(next(r["duration"] for r in fixations if r["video"] == video and r["onset"] == onset))
+        expected = [k for k in range(0, 100) if float(onset) <= k / 15 < float(onset) + dur]
+        assert sorted(ks) == [k for k in expected if k <= max(ks)]
+    # fixations of one observer never overlap in time
+    by_obs: dict[tuple[str, str], list[tuple[float, float]]] = defaultdict(list)
+    for (video, obs, onset), _ in per_fix.items():
+        dur = float(next(r["duration"] for r in fixations if r["video"] == video and r["onset"] == onset
+                         and r["observer"] == obs))
+        by_obs[(video, obs)].append((float(onset), dur))
+    for spans in by_obs.values():
+        spans.sort()
+        assert all(a + d <= b + 1e-4 for (a, d), (b, _) in zip(spans, spans[1:], strict=False))
+
+
+@pytest.fixture(scope="module")
+def braking_videos() -> list:
+    cfg = SyntheticConfig(duration_s=(5.0, 6.0), drivers=5, rain_prob=0.0)
+    drivers = driver_pool(5, cfg)
+    return [render_video(i, "braking", 5, cfg, drivers) for i in range(4)]
+
+
+def test_lead_inside_ego_lane_and_lights_inside_lead(braking_videos: list) -> None:
+    checked = 0
+    for video in braking_videos:
+        for ann in video.annotations:
+            lead = [v for v in ann["vehicles"] if v["lead"]]
+            assert len(lead) == (1 if ann["lead_id"] is not None else 0)
+            for v in ann["vehicles"]:
+                x0, y0, x1, y1 = v["box"]
+                assert 0 <= x0 < x1 <= 256 and 0 <= y0 < y1 <= 144
+                for lx0, ly0, lx1, ly1 in v["brake_lights"]:
+                    assert x0 <= lx0 < lx1 <= x1 and y0 <= ly0 < ly1 <= y1
+            if not lead:
+                continue
+            v = lead[0]
+            assert v["id"] == ann["lead_id"] and v["lane"] == 0
+            x0, _, x1, y1 = v["box"]
+            xl = _line_x(ann["ego_lane"]["left"], y1)
+            xr = _line_x(ann["ego_lane"]["right"], y1)
+            assert xl - 1 <= 0.5 * (x0 + x1) <= xr + 1
+            # no other vehicle of the ego lane is nearer
+            assert all(o["distance_m"] >= v["distance_m"] for o in ann["vehicles"] if o["lane"] == 0)
+            checked += 1
+    assert checked > 100
+
+
+def test_lit_brake_lights_are_bright_red_and_unlit_dark(braking_videos: list) -> None:
+    lit_px, unlit_px = [], []
+    for video in braking_videos:
+        for frame, ann in zip(video.frames, video.annotations, strict=True):
+            for v in ann["vehicles"]:
+                for box, vis in zip(v["brake_lights"], v["brake_lights_visible"], strict=True):
+                    if vis < 1.0:
+                        continue
+                    x0, y0, x1, y1 = box
+                    px = frame[y0:y1, x0:x1].reshape(-1, 3).astype(int)
+                    (lit_px if v["brake_lit"] else unlit_px).append(px)
+    lit, unlit = np.concatenate(lit_px), np.concatenate(unlit_px)
+    assert len(lit) > 200 and len(unlit) > 200
+    hsv_lit = cv2.cvtColor(lit.astype(np.uint8)[None], cv2.COLOR_RGB2HSV)[0]
+    # Lit: bright saturated red everywhere in the box (noise of a few grey levels only).
+    assert np.all(np.abs(lit - np.array(BRAKE_LIT_RGB)) <= 20)
+    assert np.all((hsv_lit[:, 0] <= 10) | (hsv_lit[:, 0] >= 160))
+    assert np.all((hsv_lit[:, 1] >= 150) & (hsv_lit[:, 2] >= 200))
+    # Unlit: dark (V < 100 even by day), still reddish.
+    assert np.all(unlit.max(axis=1) < 100)
+    assert np.mean(unlit[:, 0] > unlit[:, 1] + 20) > 0.9
+    assert unlit[:, 0].max() <= BRAKE_UNLIT_RGB[0] + 15
+
+
+def test_braking_videos_have_onset_signal_and_deceleration(braking_videos: list) -> None:
+    for video in braking_videos:
+        anns = video.annotations
+        onsets = [a["frame"] for a in anns if any(v["lead"] and v["brake_onset"] for v in a["vehicles"])]
+        assert onsets, "every braking video has a lead brake onset"
+        k = onsets[0]
+        assert anns[k]["signal"] == 1 and anns[k]["task"] == "braking"
+        speeds = np.array([a["speed_kmh"] for a in anns])
+        assert speeds[k:].min() < speeds[k] - 5.0  # the ego car slows down after the onset
+        assert any(tl["state"] in ("yellow", "red") for tl in anns[k]["traffic_lights"])
+
+
+def test_drivers_look_at_lit_brake_lights_after_onset(braking_videos: list) -> None:
+    hits = total = 0
+    area = 0.0
+    for video in braking_videos:
+        points: dict[int, list[tuple[float, float]]] = defaultdict(list)
+        for fx in video.fixations:
+            for k in fx.frames:
+                points[k].append((fx.x, fx.y))
+        res = brake_light_attention(video.annotations, {k: np.array(p) for k, p in points.items()},
+                                    15.0, 256, 144, window_s=0.6, dilate_px=3.0)
+        assert res.onsets >= 1
+        hits += res.hits
+        total += res.fixations
+        area += res.area_fraction * res.fixations
+    hit_rate, chance = hits / total, area / total
+    # Documented margin (docs/synthetic.md): at least 30% of fixations in the 0.6 s after an
+    # onset are on the lit lights, at least 20x their area share of the frame.
+    assert hit_rate >= 0.3
+    assert hit_rate >= 20 * chance
+
+
+def test_merging_drivers_look_at_target_lane() -> None:
+    cfg = SyntheticConfig(duration_s=(6.0, 6.0), drivers=4)
+    video = render_video(1, "merging_in", 9, cfg)
+    anns = video.annotations
+    assert any(a["lane_change"] for a in anns)
+    assert all(a["task"] == "merging_in" for a in anns if a["lane_change"])
+    assert anns[0]["ego_lane"]["index"] != anns[-1]["ego_lane"]["index"]
+    planning = [fx for fx in video.fixations if anns[min(fx.frames[0] if fx.frames else 0, len(anns) - 1)]
+                ["target_lane"] is not None]
+    keeping = [fx for fx in video.fixations if fx not in planning]
+    share = np.mean([fx.target in ("target_lane", "target_vehicle") for fx in planning])
+    assert share >= 0.3
+    assert not any(fx.target in ("target_lane", "target_vehicle") for fx in keeping)
+
+
+def test_lane_change_flag_moves_lanes() -> None:
+    cfg = SyntheticConfig(duration_s=(6.0, 6.0), drivers=1)
+    video = render_video(4, "merging_in", 2, cfg)
+    ex = video.scene.ego_x
+    moving = np.abs(np.gradient(ex)) > 1e-6
+    flags = np.array([a["lane_change"] for a in video.annotations], dtype=bool)
+    assert flags.sum() >= 15  # >= 1 s at 15 fps
+    assert np.all(moving[flags[:-1].nonzero()[0][1:]])
+    assert not np.any(moving[~flags & (np.arange(len(ex)) > 0) & (np.arange(len(ex)) < len(ex) - 1)
+                             & ~np.roll(flags, 1) & ~np.roll(flags, -1)])
+
+
+def test_splits_within_task() -> None:
+    tasks = ["lane_keeping"] * 10 + ["braking"] * 20 + ["merging_in"] * 3
+    splits = assign_splits(tasks, 3, (0.7, 0.1, 0.2))
+    assert splits == assign_splits(tasks, 3, (0.7, 0.1, 0.2))
+    for task, n in (("lane_keeping", 10), ("braking", 20), ("merging_in", 3)):
+        mine = [s for s, t in zip(splits, tasks, strict=True) if t == task]
+        assert mine.count("test") == max(1, round(0.2 * n))
+        assert mine.count("val") == max(1, round(0.1 * n))
+        assert mine.count("train") == n - mine.count("test") - mine.count("val")
+    assert assign_splits(["braking"], 0, (0.7, 0.1, 0.2)) == ["train"]
+
+
+def test_config_section_and_errors() -> None:
+    cfg = build_config(MedirlConfig, overrides=["synthetic.width=320", "synthetic.duration_s=[3,4]"])
+    assert cfg.synthetic.width == 320 and cfg.synthetic.duration_s == (3.0, 4.0)
+    with pytest.raises(ConfigError, match="synthetic.tasks"):
+        build_config(MedirlConfig, overrides=["synthetic.tasks=[flying]"])
+    with pytest.raises(ConfigError, match="synthetic.colour"):
+        build_config(MedirlConfig, overrides=["synthetic.colour=1"])
+    with pytest.raises(ConfigError, match="duration_s"):
+        build_config(MedirlConfig, overrides=["synthetic.duration_s=[5,3]"])
+
+
+def test_cli_synth(tmp_path: Path) -> None:
+    from medirl.cli.main import cli
+
+    runner = CliRunner()
+    out = tmp_path / "cli"
+    args = ["data", "synth", "--out", str(out), "--videos", "2", "--seed", "4",
+            "--set", "synthetic.duration_s=[1.0,1.5]", "--set", "synthetic.drivers=2"]
+    res = runner.invoke(cli, args)
+    assert res.exit_code == 0, res.output
+    assert "wrote 2 videos" in res.output
+    ref = generate_dataset(tmp_path / "ref", 2, 4, SyntheticConfig(duration_s=(1.0, 1.5), drivers=2))
+    assert _tree_hash(out) == _tree_hash(ref)
+    again = runner.invoke(cli, args)
+    assert again.exit_code != 0 and "already holds a dataset" in again.output
+    assert runner.invoke(cli, [*args, "--overwrite"]).exit_code == 0
+    bad = runner.invoke(cli, ["data", "synth", "--out", str(tmp_path / "x"), "--videos", "0"])
+    assert bad.exit_code != 0 and "--videos" in bad.output
+    assert runner.invoke(cli, ["data", "synth", "--help"]).exit_code == 0
+
+
+def test_generic_loader_reads_it(small_set: Path) -> None:
+    from medirl.data.datasets import open_dataset
+
+    ds = open_dataset("generic", small_set)
+    names = ds.video_names()
+    assert names == [f"synth_{i:05d}" for i in range(4)]
+    video = ds.video(names[2])
+    assert video.fps == 15.0 and video.meta.task == "braking"
+    frame = video.frame(3)
+    assert frame.image is not None and frame.image.shape == (144, 256, 3)
+    png = cv2.cvtColor(cv2.imread(str(small_set / "videos" / names[2] / "000003.png")), cv2.COLOR_BGR2RGB)
+    assert np.array_equal(frame.image, png)
+    assert frame.fixations and all(0 <= f.x < 256 for f in frame.fixations)
+    assert frame.meta.extra["annotation"]["frame"] == 3
