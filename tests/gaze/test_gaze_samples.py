@@ -22,7 +22,8 @@ def ramp(n: int, missing: np.ndarray) -> tuple[GazeSamples, np.ndarray, np.ndarr
     valid[missing] = False
     x = np.where(valid, x_true, np.nan)
     y = np.where(valid, y_true, 0.0)  # invalid samples may hold any value
-    return GazeSamples(t, x, y, valid, observer="p", stimulus="v"), x_true, y_true
+    pupil = np.where(valid, 3.0 + t, 0.0)
+    return GazeSamples(t, x, y, valid, observer="p", stimulus="v", features={"pupil": pupil}), x_true, y_true
 
 
 def test_fifteen_percent_gap_is_interpolated_linearly() -> None:
@@ -33,6 +34,7 @@ def test_fifteen_percent_gap_is_interpolated_linearly() -> None:
     assert out.valid.all()
     np.testing.assert_allclose(out.x, x_true, atol=1e-9)
     np.testing.assert_allclose(out.y, y_true, atol=1e-9)
+    np.testing.assert_allclose(out.features["pupil"], 3.0 + s.t, atol=1e-9)
     assert s.valid.sum() == 170  # the input is left untouched
 
 
