@@ -130,8 +130,7 @@ def detect_fixations_ivt(
         _count(stats, "candidates", 0)
         return []
     xs, ys = screen_points(samples, geometry)
-    p = np.stack([xs, ys], axis=-1)
-    speed = geometry.degrees_between(p[:-1], p[1:]) / np.diff(samples.t)
+    speed = angular_velocity(samples, geometry)
     slow = (speed <= velocity_threshold_deg_s) & samples.valid[:-1] & samples.valid[1:]
     edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
     starts = np.flatnonzero(edges == 1)  # first interval of a chain = first sample
