@@ -11,6 +11,9 @@ COMMANDS: dict[str, str | dict[str, str]] = {
     "encode": "medirl.cli.encode:encode",
     "evaluate": "medirl.cli.evaluate:evaluate",
     "data": {
+        "prepare": "medirl.cli.data_prepare:prepare",
+        "show": "medirl.cli.data_show:show",
+        "stats": "medirl.cli.data_stats:stats",
         "synth": "medirl.cli.data_synth:synth",
     },
     "irl": {
@@ -19,4 +22,5 @@ COMMANDS: dict[str, str | dict[str, str]] = {
     "perception": {
         "show": "medirl.cli.perception_show:show",
     },
+    "predict": "medirl.cli.predict:predict",
 }

@@ -1,0 +1,110 @@
+"""``medirl predict`` end to end with the offline encoder on a short video, an image and a dataset."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from click.testing import CliRunner
+
+from medirl.cli.main import cli
+from medirl.model.checkpoint import save_checkpoint
+from medirl.model.config import ModelConfig
+from medirl.model.medirl import MedirlModel
+from medirl.perception.config import PerceptionConfig
+from medirl.perception.encoder import config_hash, group_layout
+
+
+def _checkpoint(run: Path, encoder_hash: str | None = None) -> Path:
+    pc = PerceptionConfig()
+    groups = group_layout(pc.x_channels, pc.roi_bins)
+    torch.manual_seed(0)
+    model = MedirlModel(ModelConfig(), groups["S"].stop, groups)
+    return save_checkpoint(run / "best.safetensors", model, encoder_hash=encoder_hash or config_hash(pc))
+
+
+def _scene(i: int) -> np.ndarray:
+    import cv2
+
+    img = np.full((180, 320, 3), 110, np.uint8)
+    img[100:] = 60
+    cv2.rectangle(img, (140 + 6 * i, 92), (180 + 6 * i, 122), (200, 30, 30), -1)
+    return img
+
+
+@pytest.mark.slow
+def test_predict_video_and_image(tmp_path: Path) -> None:
+    import cv2
+
+    _checkpoint(tmp_path / "run")
+    video = tmp_path / "clip.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (320, 180))
+    for i in range(3):
+        writer.write(cv2.cvtColor(_scene(i), cv2.COLOR_RGB2BGR))
+    writer.release()
+    out = tmp_path / "out"
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(tmp_path / "run"), "--video", str(video),
+                                   "--out", str(out), "--set", "predict.fixations_per_frame=2"])
+    assert res.exit_code == 0, res.output
+    assert "frames/s" in res.output
+    with (out / "fixations.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["video"], r["frame"], r["k"]) for r in rows] == [("clip", str(f), str(k)) for f in range(3) for k in range(2)]
+    for f in range(3):
+        m = np.load(out / "maps" / "clip" / f"{f}.npy")
+        assert m.shape == (180, 320) and m.dtype == np.float32
+        assert float(m.sum(dtype=np.float64)) == pytest.approx(1.0, abs=1e-5)
+        assert (out / "maps" / "clip" / f"{f}.png").is_file()
+    cap = cv2.VideoCapture(str(out / "clip_overlay.mp4"))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 3
+    cap.release()
+    summary = json.loads((out / "predict.json").read_text())
+    assert summary["frames"] == 3 and summary["fps"] > 0
+
+    image = tmp_path / "street.png"
+    cv2.imwrite(str(image), _scene(0))
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(tmp_path / "run" / "best.safetensors"),
+                                   "--video", str(image), "--out", str(tmp_path / "o2"), "--start", "5,170"])
+    assert res.exit_code == 0, res.output
+    assert np.load(tmp_path / "o2" / "maps" / "street" / "0.npy").shape == (180, 320)
+    with (tmp_path / "o2" / "fixations.csv").open() as fh:
+        assert {r["video"] + r["frame"] for r in csv.DictReader(fh)} == {"street0"}
+
+
+def test_predict_argument_errors(tmp_path: Path) -> None:
+    ckpt = _checkpoint(tmp_path / "run", encoder_hash="0123456789abcdef")
+    image = tmp_path / "a.png"
+    import cv2
+
+    cv2.imwrite(str(image), _scene(0))
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(ckpt), "--out", str(tmp_path / "o")])
+    assert res.exit_code != 0 and "exactly one of" in res.output
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(ckpt), "--video", str(image), "--split", "val",
+                                   "--out", str(tmp_path / "o")])
+    assert res.exit_code != 0 and "--split needs --dataset" in res.output
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(ckpt), "--video", str(image), "--start", "3",
+                                   "--out", str(tmp_path / "o")])
+    assert res.exit_code != 0 and "X,Y" in res.output
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(ckpt), "--video", str(image),
+                                   "--out", str(tmp_path / "o")])
+    assert res.exit_code != 0 and "0123456789abcdef" in res.output
+
+
+@pytest.mark.slow
+def test_predict_real_photographs(tmp_path: Path, deng_root: Path) -> None:
+    _checkpoint(tmp_path / "run")
+    res = CliRunner().invoke(cli, ["predict", "--checkpoint", str(tmp_path / "run"), "--dataset", "deng2016",
+                                   "--root", str(deng_root), "--split", "test", "--out", str(tmp_path / "o"),
+                                   "--set", "predict.write_video=false"])
+    assert res.exit_code == 0, res.output
+    with (tmp_path / "o" / "fixations.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    videos = {r["video"] for r in rows}
+    assert videos and {r["frame"] for r in rows} == {"0"}
+    for v in videos:
+        m = np.load(tmp_path / "o" / "maps" / v / "0.npy")
+        assert float(m.sum(dtype=np.float64)) == pytest.approx(1.0, abs=1e-5)
