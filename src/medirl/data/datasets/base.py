@@ -434,6 +434,9 @@ class IndexedDataset(Dataset):
         self.root = Path(root)
         self.report = report
         self.options = dict(options or {})
+        #: raw gaze for re-detecting fixations (``samples()``, ``geometry(video)``); None where the
+        #: dataset publishes only fixations or maps
+        self.gaze_source: Any = None
         names = [e.name for e in entries]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:

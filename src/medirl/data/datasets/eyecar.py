@@ -17,6 +17,7 @@ reported as duplicates and only the first (by name) is read.
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +47,11 @@ COLUMNS = (
     "frame", "stimulusName", "pupilLeft", "pupilRight", "DistanceLeft", "DistanceRight",
     "GazeX", "GazeY", "FixationSeq", "FixationDuration",
 )
+FEATURES = ("pupilLeft", "pupilRight", "DistanceLeft", "DistanceRight")
+#: Assumed viewing set-up for re-detecting fixations from the raw gaze (not in the release):
+#: a 24-inch 16:9 monitor (531 x 299 mm) at 650 mm. Override with the screen_mm / distance_mm options.
+SCREEN_MM = (531.0, 299.0)
+DISTANCE_MM = 650.0
 _WEATHER = {"rain": "rain", "sunny": "sunny", "snow": "snow", "fog": "fog", "cloudy": "cloudy"}
 _SCENE = {"high": "highway", "town": "town", "city": "city", "rural": "rural"}
 
@@ -79,7 +85,7 @@ def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
     padding = data.isna().all(axis=1).to_numpy() | (data["stimulusName"].fillna("").str.strip() == "").to_numpy()
     report.correct("na_padding_rows_dropped", int(padding.sum()), path.name)
     table = table.loc[~padding].copy()
-    for column in ("frame", "GazeX", "GazeY", "FixationSeq", "FixationDuration"):
+    for column in ("frame", "GazeX", "GazeY", "FixationSeq", "FixationDuration", *FEATURES):
         values = pd.to_numeric(table[column], errors="coerce")
         bad = values.isna() & table[column].notna()
         if bad.any():
@@ -92,7 +98,7 @@ def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
     table["stimulus"] = table["stimulusName"].str.strip()
     table["observer"] = observer
     table["row"] = (table["frame"] - table.groupby("stimulus")["frame"].transform("min")).astype(np.int64)
-    return table[["observer", "stimulus", "row", "GazeX", "GazeY", "FixationSeq", "FixationDuration"]]
+    return table[["observer", "stimulus", "row", "GazeX", "GazeY", "FixationSeq", "FixationDuration", *FEATURES]]
 
 
 def fixations_from_rows(
@@ -203,6 +209,36 @@ class _EyeCarParts:
         )
 
 
+class EyeCarGaze:
+    """The raw gaze rows as :class:`medirl.gaze.GazeSamples` (15 Hz, screen px) for re-detection."""
+
+    def __init__(self, parts: _EyeCarParts, screen_mm: tuple[float, float], distance_mm: float) -> None:
+        self.parts, self.screen_mm, self.distance_mm = parts, screen_mm, distance_mm
+
+    def samples(self) -> Iterator[Any]:
+        from medirl.gaze import GazeSamples
+
+        for stimulus, rows in self.parts.rows.items():
+            for observer, seq in rows.groupby("observer", sort=True):
+                seq = seq.sort_values("row")
+                yield GazeSamples(
+                    t=seq["row"].to_numpy(dtype=np.float64) / ROWS_PER_SECOND,
+                    x=seq["GazeX"].to_numpy(dtype=np.float64), y=seq["GazeY"].to_numpy(dtype=np.float64),
+                    valid=None, observer=str(observer), stimulus=stimulus, space="screen",
+                    features={f: seq[f].to_numpy(dtype=np.float64) for f in FEATURES},
+                )
+
+    def geometry(self, video: IndexedVideo) -> Any:
+        """Screen geometry of ``video``: the video rectangle on the screen and its native size."""
+        from medirl.gaze import ScreenGeometry
+
+        size = video.size or (int(self.parts.video_rect[3]), int(self.parts.video_rect[2]))
+        return ScreenGeometry(
+            screen_px=self.parts.screen, screen_mm=self.screen_mm, distance_mm=self.distance_mm,
+            video_rect=self.parts.video_rect, video_size=(size[1], size[0]),
+        )
+
+
 def open_eyecar(
     root: str | Path,
     *,
@@ -210,6 +246,8 @@ def open_eyecar(
     fps: float = ROWS_PER_SECOND,
     screen: tuple[int, int] = SCREEN_SIZE,
     video_rect: tuple[float, float, float, float] | None = None,
+    screen_mm: tuple[float, float] = SCREEN_MM,
+    distance_mm: float = DISTANCE_MM,
     split_seed: int = 0,
     split_rule: str = "paper",
 ) -> IndexedDataset:
@@ -218,6 +256,8 @@ def open_eyecar(
     ``frames``: folder with the videos' frames per stimulus (not public; without it frames have no
     pixels and are 1920x1080 screen-sized). ``fps``: frame rate of image folders. ``video_rect``:
     where the video sat on the screen, ``(x, y, width, height)`` in screen px (default: full screen).
+    ``screen_mm``/``distance_mm``: the viewing geometry used when fixations are re-detected from the
+    raw gaze (``dataset.gaze_source``; assumed values, see :data:`SCREEN_MM`).
     """
     root = Path(root)
     if not root.is_dir():
@@ -230,7 +270,9 @@ def open_eyecar(
     report = LoadReport()
     parts = _EyeCarParts(root, frames_dir, fps, (int(screen[0]), int(screen[1])), video_rect, report)
     entries = [VideoEntry(name=s, open=_StimulusOpener(parts, s)) for s in parts.rows]
-    return IndexedDataset(
+    ds = IndexedDataset(
         "eyecar", root, entries, report, split_seed=split_seed, split_rule=split_rule,
         options={"frames": str(frames_dir) if frames_dir else None, "fps": fps, "screen": list(screen)},
     )
+    ds.gaze_source = EyeCarGaze(parts, (float(screen_mm[0]), float(screen_mm[1])), float(distance_mm))
+    return ds

@@ -1,0 +1,302 @@
+"""``medirl data prepare`` as a library: index, fixation maps, important frames and a report.
+
+Output folder::
+
+    index.json           dataset, root, options, one entry per video (split, frames, fps, task, ...)
+    splits.json          {"train": [...], "val": [...], "test": [...]}
+    fixations.csv        video,frame,x,y,observer,onset,duration (frame pixels, as loaded)
+    maps/<video>.npy     [T, h, w] float32 frame maps (each sums to 1, or 0 where a frame has none)
+    mean_maps/<video>.npy, mean_map_train.npy   video and training-set mean maps [h, w]
+    important.csv        video,frame,split,used,map_source,kl,important
+    samples.csv          video,split,start,length: runs of consecutive important frames
+    report.json          every exclusion by reason, corrections, counts (also printed as a table)
+
+Maps are streamed to disk (``np.lib.format.open_memmap``), so memory is one video's fixations
+plus one frame at a time. A frame's map is, by ``data.map_source``: the Gaussian fixation map
+of its fixations in the temporal window (``maps.window``, ``maps.sigma_px`` in map pixels), or
+the dataset's ground-truth map resized to the map size, or (``auto``) the first where the frame
+has fixations and the second otherwise.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from medirl.data.config import DataConfig
+from medirl.data.datasets.base import LoadReport
+from medirl.data.types import SPLITS, Dataset, Fixation, Frame, Video
+from medirl.gaze.config import GazeConfig
+from medirl.maps.config import MapsConfig
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[Iterable[Any]], Iterable[Any]]
+
+
+def _identity(it: Iterable[Any]) -> Iterable[Any]:
+    return it
+
+
+def resize_map(gt_map: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """A ground-truth map resized to ``shape = (h, w)`` (area averaging), clipped at 0, summing to 1 (or 0)."""
+    import cv2
+
+    m = np.asarray(gt_map, dtype=np.float32)
+    if m.shape != tuple(shape):
+        m = cv2.resize(m, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
+    m = np.clip(m.astype(np.float64), 0.0, None)
+    total = m.sum()
+    return m / total if total > 0 else m
+
+
+def scale_points(points: np.ndarray, frame_size: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+    """Frame-pixel points ``[N, 2]`` (x, y) to map pixels of ``shape = (h, w)``."""
+    sy, sx = shape[0] / frame_size[0], shape[1] / frame_size[1]
+    return np.asarray(points, dtype=np.float64) * np.array([sx, sy])
+
+
+@dataclass
+class VideoSummary:
+    name: str
+    split: str
+    frames: int
+    fps: float
+    frames_used: int = 0
+    fixations: int = 0
+    observers: list[str] = field(default_factory=list)
+    task: str | None = None
+    has_scanpaths: bool = True
+    important: int = 0
+    samples: int = 0
+    map_sources: dict[str, int] = field(default_factory=dict)
+
+
+def _frame_size(video: Video, first: Frame | None) -> tuple[int, int] | None:
+    size = getattr(video, "size", None)
+    if size is not None:
+        return (int(size[0]), int(size[1]))
+    if first is not None and first.image is not None:
+        return (int(first.image.shape[0]), int(first.image.shape[1]))
+    return None
+
+
+def prepare_video(
+    video: Video,
+    split: str,
+    out: Path,
+    data_cfg: DataConfig,
+    maps_cfg: MapsConfig,
+    fix_writer: Any,
+    imp_writer: Any,
+    reasons: dict[str, int],
+    fixations_override: list[list[Fixation]] | None = None,
+) -> tuple[VideoSummary, np.ndarray]:
+    """Maps, mean map and important frames of one video; returns its summary and mean map."""
+    from medirl.maps import MeanMap, fixation_map_window, important_runs, kl_divergence
+
+    shape = (int(data_cfg.map_size[0]), int(data_cfg.map_size[1]))
+    n = len(video)
+    summary = VideoSummary(
+        name=video.name, split=split, frames=n, fps=float(video.fps), task=video.meta.task,
+        has_scanpaths=bool(video.has_scanpaths),
+    )
+    frames_iter = video.frames(load_image=False)
+    used: dict[int, Frame] = {}
+    points: list[np.ndarray] = [np.zeros((0, 2)) for _ in range(n)]
+    size: tuple[int, int] | None = getattr(video, "size", None)
+    gt_sources: dict[int, np.ndarray] = {}
+    maps_path = out / "maps" / f"{video.name}.npy"
+    maps_path.parent.mkdir(parents=True, exist_ok=True)
+    frame_maps = np.lib.format.open_memmap(maps_path, mode="w+", dtype=np.float32, shape=(n, *shape))
+    observers: set[str] = set()
+    # pass 1: fixations per frame (cheap) and ground-truth maps resized as they stream by
+    for frame in frames_iter:
+        if size is None:
+            size = _frame_size(video, frame)
+        used[frame.index] = frame
+        if fixations_override is not None:
+            frame.fixations = list(fixations_override[frame.index])
+        pts = frame.fixation_points()
+        points[frame.index] = pts
+        for f in frame.fixations:
+            observers.add(f.observer)
+            fix_writer.writerow([video.name, frame.index, f"{f.x:.3f}", f"{f.y:.3f}", f.observer,
+                                 "" if f.onset is None else f"{f.onset:.4f}", "" if f.duration is None else f"{f.duration:.4f}"])
+        summary.fixations += len(frame.fixations)
+        if frame.gt_map is not None and data_cfg.map_source != "fixations":
+            gt_sources[frame.index] = resize_map(frame.gt_map, shape)
+        frame.gt_map = None  # the resized copy is enough; keep memory at one full-size map
+    if size is None and any(len(p) for p in points):
+        raise ValueError(f"video {video.name!r}: fixations but no frame size known")
+    scaled = [scale_points(p, size, shape) if len(p) and size is not None else np.zeros((0, 2)) for p in points]
+    mean = MeanMap(shape)
+    sources: list[str] = ["excluded"] * n
+    for index in range(n):
+        if index not in used:
+            continue
+        m: np.ndarray | None = None
+        has_fix = sum(len(scaled[k]) for k in range(max(0, index - maps_cfg.window[0]), min(n, index + maps_cfg.window[1] + 1))) > 0
+        if data_cfg.map_source in ("auto", "fixations") and has_fix:
+            m = fixation_map_window(scaled, index, tuple(maps_cfg.window), shape, maps_cfg.sigma_px)
+            sources[index] = "fixations"
+        elif data_cfg.map_source in ("auto", "gt") and index in gt_sources and gt_sources[index].sum() > 0:
+            m = gt_sources[index]
+            sources[index] = "gt"
+        if m is None or m.sum() <= 0:
+            sources[index] = "none"
+            reasons["frame_without_fixations_or_map"] = reasons.get("frame_without_fixations_or_map", 0) + 1
+            continue
+        frame_maps[index] = m.astype(np.float32)
+        mean.add(m)
+    frame_maps.flush()
+    video_mean = mean.mean()
+    mean_dir = out / "mean_maps"
+    mean_dir.mkdir(parents=True, exist_ok=True)
+    np.save(mean_dir / f"{video.name}.npy", video_mean.astype(np.float32))
+    mask = np.zeros(n, dtype=bool)
+    kls: list[float | None] = [None] * n
+    for index in range(n):
+        if sources[index] in ("fixations", "gt") and video_mean.sum() > 0:
+            kls[index] = kl = kl_divergence(frame_maps[index], video_mean, maps_cfg.kl_eps)
+            mask[index] = kl >= maps_cfg.important_kl
+    length = maps_cfg.sequence_length
+    if n == 1:
+        # a still image (one-frame video) has no temporal context: the KL rule against its own
+        # mean is 0 by construction, so the frame is a sample of length 1 whenever it has a map
+        mask[0] = sources[0] in ("fixations", "gt")
+        length = 1
+    starts = important_runs(mask, length, maps_cfg.sequence_stride if n > 1 else None)
+    for index in range(n):
+        kl = kls[index]
+        imp_writer.writerow([video.name, index, split, int(index in used), sources[index],
+                             "" if kl is None else f"{kl:.6f}", int(mask[index])])
+    summary.frames_used = len(used)
+    summary.observers = sorted(observers)
+    summary.important = int(mask.sum())
+    summary.samples = len(starts)
+    summary.map_sources = {s: sources.count(s) for s in ("fixations", "gt", "none", "excluded") if sources.count(s)}
+    with (out / "samples.csv").open("a", newline="") as fh:
+        w = csv.writer(fh)
+        for s in starts:
+            w.writerow([video.name, split, s, length])
+    del frame_maps
+    return summary, video_mean
+
+
+def detect_fixations(ds: Dataset, gaze_cfg: GazeConfig) -> tuple[dict[str, list[list[Fixation]]], dict[str, Any]]:
+    """Re-detect fixations from a dataset's raw gaze with :func:`medirl.gaze.preprocess`.
+
+    Returns per video the fixations of each frame, and the preprocessing report as a dict.
+    """
+    from medirl.gaze import preprocess
+
+    source = getattr(ds, "gaze_source", None)
+    if source is None:
+        raise ValueError(f"dataset {ds.name!r} has no raw gaze samples; data.gaze_source=detect needs one (e.g. eyecar)")
+    videos = {name: ds.video(name) for name in ds.video_names()}
+    geometry = {name: source.geometry(v) for name, v in videos.items()}
+    result = preprocess(
+        source.samples(), geometry, gaze_cfg,
+        fps={n: v.fps for n, v in videos.items()}, n_frames={n: len(v) for n, v in videos.items()},
+    )
+    result.report.check()
+    return {n: result.frame_fixations(n, len(v)) for n, v in videos.items()}, result.report.to_dict()
+
+
+def prepare_dataset(
+    ds: Dataset,
+    out: Path,
+    data_cfg: DataConfig,
+    maps_cfg: MapsConfig,
+    progress: Progress = _identity,
+    gaze_cfg: GazeConfig | None = None,
+    videos: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Prepare the videos of ``ds`` (all, or ``videos``) into ``out`` (see module doc); returns the report dict."""
+    from medirl.maps import MeanMap
+
+    detected: dict[str, list[list[Fixation]]] | None = None
+    gaze_report: dict[str, Any] | None = None
+    if data_cfg.gaze_source == "detect":
+        detected, gaze_report = detect_fixations(ds, gaze_cfg or GazeConfig())
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    shape = (int(data_cfg.map_size[0]), int(data_cfg.map_size[1]))
+    names = ds.video_names() if videos is None else list(videos)
+    split_of = {n: ds.split_of(n) for n in names}
+    (out / "splits.json").write_text(json.dumps({s: [n for n in names if split_of[n] == s] for s in SPLITS}, indent=2) + "\n")
+    (out / "samples.csv").write_text("video,split,start,length\n")
+    reasons: dict[str, int] = {}
+    summaries: list[VideoSummary] = []
+    train_mean = MeanMap(shape)
+    with (out / "fixations.csv").open("w", newline="") as fix_fh, (out / "important.csv").open("w", newline="") as imp_fh:
+        fix_writer, imp_writer = csv.writer(fix_fh), csv.writer(imp_fh)
+        fix_writer.writerow(["video", "frame", "x", "y", "observer", "onset", "duration"])
+        imp_writer.writerow(["video", "frame", "split", "used", "map_source", "kl", "important"])
+        for name in progress(names):
+            video = ds.video(name)
+            summary, video_mean = prepare_video(
+                video, split_of[name], out, data_cfg, maps_cfg, fix_writer, imp_writer, reasons,
+                fixations_override=None if detected is None else detected[name],
+            )
+            summaries.append(summary)
+            if split_of[name] == "train" and video_mean.sum() > 0:
+                train_mean.add(video_mean, weight=float(sum(summary.map_sources.get(s, 0) for s in ("fixations", "gt"))))
+    np.save(out / "mean_map_train.npy", train_mean.mean().astype(np.float32))
+    load_report: LoadReport | None = getattr(ds, "report", None)
+    report: dict[str, Any] = {
+        "dataset": ds.name,
+        "root": str(getattr(ds, "root", "")),
+        "options": getattr(ds, "options", {}),
+        "map_size": list(shape),
+        "map_source": data_cfg.map_source,
+        "gaze_source": data_cfg.gaze_source,
+        "important_kl": maps_cfg.important_kl,
+        "sequence_length": maps_cfg.sequence_length,
+        "totals": {
+            "videos": len(summaries),
+            "frames": sum(s.frames for s in summaries),
+            "frames_used": sum(s.frames_used for s in summaries),
+            "fixations": sum(s.fixations for s in summaries),
+            "observers": len({o for s in summaries for o in s.observers}),
+            "important_frames": sum(s.important for s in summaries),
+            "samples": sum(s.samples for s in summaries),
+        },
+        "splits": {s: sum(1 for v in summaries if v.split == s) for s in SPLITS},
+        "exclusions": load_report.to_dict() if load_report is not None else {},
+        "prepare_exclusions": dict(sorted(reasons.items())),
+        "gaze": gaze_report,
+    }
+    index = {
+        "dataset": ds.name, "root": report["root"], "options": report["options"],
+        "videos": [s.__dict__ for s in summaries],
+    }
+    (out / "index.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
+    (out / "report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+    return report
+
+
+def report_table(report: dict[str, Any]) -> str:
+    """Markdown table of the totals and of every exclusion and correction by reason."""
+    rows: list[tuple[str, str]] = [(k.replace("_", " "), str(v)) for k, v in report["totals"].items()]
+    rows += [(f"split {k}", str(v)) for k, v in report["splits"].items()]
+    exclusions = report.get("exclusions") or {}
+    rows += [(f"excluded: {k}", str(v["count"])) for k, v in exclusions.get("excluded", {}).items()]
+    rows += [(f"excluded: {k}", str(v)) for k, v in report.get("prepare_exclusions", {}).items()]
+    rows += [(f"corrected: {k}", str(v)) for k, v in exclusions.get("corrected", {}).items()]
+    gaze = report.get("gaze") or {}
+    rows += [(f"gaze excluded sequences: {k}", str(v)) for k, v in gaze.get("excluded_sequences", {}).items()]
+    rows += [(f"gaze dropped fixations: {k}", str(v)) for k, v in gaze.get("dropped_fixations", {}).items()]
+    width = max(len(r[0]) for r in rows)
+    lines = [f"| {'item'.ljust(width)} | count |", f"| {'-' * width} | ----: |"]
+    lines += [f"| {k.ljust(width)} | {v.rjust(5)} |" for k, v in rows]
+    return "\n".join(lines)
