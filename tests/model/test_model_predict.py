@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from medirl.model.config import PredictConfig
 from medirl.model.medirl import MedirlModel
@@ -189,3 +191,16 @@ def test_writer_outputs(
     assert not (out / "photo_overlay.mp4").exists()
     with pytest.raises(ValueError, match="folder name"):
         PredictionWriter(tmp_path / "o2").write("../x", preds[0])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(0.0, 1.0), st.integers(0, 5), st.floats(0.0, 0.99), st.lists(st.integers(0, 5), min_size=1, max_size=12))
+def test_ior_weights_are_bounded_and_recover_with_age(factor: float, window: int, recovery: float, visits: list[int]) -> None:
+    ior = InhibitionOfReturn(6, factor, window, recovery)
+    for v in visits:
+        ior.visit(v)
+    w = ior.weights()
+    assert ((w >= factor - 1e-12) & (w <= 1.0 + 1e-12)).all()
+    assert w[visits[-1]] == pytest.approx(factor) or window == 0
+    order = torch.argsort(ior.age)  # youngest first: weights never decrease with age
+    assert (torch.diff(w[order]) >= -1e-12).all()
