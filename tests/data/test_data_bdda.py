@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from data_helpers import coded_frame, decode_frame, write_video
 
-from medirl.data.datasets import open_dataset
+from medirl.data.datasets import DatasetFormatError, open_dataset
 from medirl.data.datasets.bdda import aligned_index, crop_map
 
 CAM = (36, 64)
@@ -84,3 +84,11 @@ def test_bdda_speed_in_kmh(bdda_root: Path) -> None:
     assert video.frame(20, load_image=False, load_map=False).meta.speed_kmh == pytest.approx(34.2)
     assert video.frame(0, load_image=False, load_map=False).meta.speed_kmh == pytest.approx(0.0)
     assert open_dataset("bdda", bdda_root).video("3003").frame(0, load_image=False).meta.speed_kmh is None
+
+
+def test_bdda_malformed_speed_table_is_named(bdda_root: Path) -> None:
+    (bdda_root / "training" / "speed" / "1001.csv").write_text("frame,speed\n0,1.5\n1,fast\n")
+    with pytest.raises(DatasetFormatError, match=r"1001\.csv, line 3: expected a number in column 'speed'"):
+        open_dataset("bdda", bdda_root).video("1001")
+    with pytest.raises(DatasetFormatError, match="split folders training, validation, test"):
+        open_dataset("bdda", bdda_root / "training")

@@ -144,3 +144,16 @@ def test_dreyeve_missing_files_are_named(dreyeve_root: Path) -> None:
         ds.video("38")
     with pytest.raises(KeyError, match="no video '77'"):
         ds.video("77")
+
+
+def test_dreyeve_malformed_tables_are_named(dreyeve_root: Path) -> None:
+    (dreyeve_root / "01" / "speed_course_coord.txt").write_text("0\t40.0\t1\t2\t3\nzero\tfast\n")
+    with pytest.raises(DatasetFormatError, match=r"speed_course_coord\.txt, line 2: expected tab-separated frame, speed"):
+        open_dataset("dreyeve", dreyeve_root).video("01")
+    (dreyeve_root / "01" / "speed_course_coord.txt").unlink()
+    (dreyeve_root / "01" / "gaze_garmin.txt").write_text("frame X Y\n1 2 3\n")
+    with pytest.raises(DatasetFormatError, match=r"gaze_garmin\.txt: expected columns frame_gar X_gar Y_gar event_type loc"):
+        open_dataset("dreyeve", dreyeve_root).video("01")
+    (dreyeve_root / "dr(eye)ve_design.txt").write_text("1\tMorning\tSunny\n")
+    with pytest.raises(DatasetFormatError, match=r"dr\(eye\)ve_design\.txt, line 1: expected 6 tab-separated fields"):
+        open_dataset("dreyeve", dreyeve_root)

@@ -162,7 +162,8 @@ class _EyeCarParts:
             return None
         folder = self.frames / stimulus
         if folder.is_dir():
-            files = contiguous_files(folder, min(numbered_files(folder) or {0: folder}))
+            numbers = numbered_files(folder)
+            files = contiguous_files(folder, min(numbers) if numbers else 0)
 
             def images(i: int) -> np.ndarray:
                 return read_image_rgb(files[i])
