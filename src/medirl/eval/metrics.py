@@ -41,10 +41,12 @@ def check_map(array: NDArray[np.generic], role: str = "map") -> FloatArray:
         out = out[:, :, 0]
     if out.ndim != 2 or out.size == 0:
         raise ValueError(f"{role} must be a non-empty [H, W] map, got shape {out.shape}")
-    if not np.isfinite(out).all():
+    # min and max propagate NaN and show +-inf, so two reductions validate the whole map.
+    lo, hi = float(out.min()), float(out.max())
+    if not (np.isfinite(lo) and np.isfinite(hi)):
         raise ValueError(f"{role} contains NaN or infinite values")
-    if out.min() < 0.0:
-        raise ValueError(f"{role} contains negative values (min {out.min():.6g})")
+    if lo < 0.0:
+        raise ValueError(f"{role} contains negative values (min {lo:.6g})")
     return out
 
 
@@ -113,50 +115,88 @@ def _as_distribution(m: FloatArray) -> FloatArray:
     return out
 
 
-def _require_mass(gt: FloatArray) -> None:
-    if gt.sum() <= 0.0:
-        raise ValueError("ground-truth map sums to zero (no attention recorded)")
-
-
 # --------------------------------------------------------------------------- map-based
 
 
-def _is_constant(m: FloatArray) -> bool:
-    # Decided on the values, not on a computed std, which rounding makes ~1e-17 instead of 0.
-    return bool(m.max() == m.min())
+@dataclass(frozen=True)
+class _Stats:
+    """One pass of reductions over a validated map, shared by the map metrics."""
+
+    lo: float
+    hi: float
+    total: float
+    n: int
+
+    @classmethod
+    def of(cls, m: FloatArray) -> _Stats:
+        return cls(float(m.min()), float(m.max()), float(m.sum()), m.size)
+
+    @property
+    def constant(self) -> bool:
+        # Decided on the values, not on a computed std, which rounding makes ~1e-17 instead of 0.
+        return self.hi == self.lo
+
+    @property
+    def mean(self) -> float:
+        return self.total / self.n
 
 
-def _cc(p: FloatArray, q: FloatArray) -> float:
-    if _is_constant(p) or _is_constant(q):  # a constant map correlates with nothing
+def _dot(a: FloatArray, b: FloatArray) -> float:
+    # einsum, not BLAS: multi-threaded ddot stalls for milliseconds on a busy machine.
+    return float(np.einsum("ij,ij->", a, b))
+
+
+def _centred(m: FloatArray, st: _Stats, out: FloatArray) -> FloatArray:
+    # Divided by the range (CC is scale-free) so that tiny maps cannot underflow to 0/0.
+    np.subtract(m, st.mean, out=out)
+    out /= st.hi - st.lo  # a division: the reciprocal of a subnormal range overflows
+    return out
+
+
+# The map metrics write into two caller-provided scratch maps ``a`` and ``b`` of Q's shape:
+# at 1080x1920 fresh temporaries (page faults) cost more than the arithmetic.
+
+
+def _cc(p: FloatArray, ps: _Stats, q: FloatArray, qs: _Stats, a: FloatArray, b: FloatArray) -> float:
+    if ps.constant or qs.constant:  # a constant map correlates with nothing
         return 0.0
-    pc, qc = p - p.mean(), q - q.mean()
-    # Scale to max |deviation| 1 first (CC is scale-free) so tiny maps cannot underflow to 0/0.
-    pc, qc = pc / np.abs(pc).max(), qc / np.abs(qc).max()
-    denom = float(np.sqrt(np.vdot(pc, pc) * np.vdot(qc, qc)))
-    return float(np.clip(np.vdot(pc, qc) / denom, -1.0, 1.0))
+    pc, qc = _centred(p, ps, a), _centred(q, qs, b)
+    return float(np.clip(_dot(pc, qc) / np.sqrt(_dot(pc, pc) * _dot(qc, qc)), -1.0, 1.0))
 
 
-def _kld(p: FloatArray, q: FloatArray) -> float:
-    P, Q = _as_distribution(p), _as_distribution(q)
-    return float(np.sum(Q * np.log(EPS + Q / (P + EPS))))
+def _kld(p: FloatArray, ps: _Stats, q: FloatArray, qs: _Stats, a: FloatArray, b: FloatArray) -> float:
+    # sum Q log(eps + Q / (P + eps)), computed in place.
+    Q = np.divide(q, qs.total, out=b)
+    if ps.total <= 0.0:  # an all-zero prediction is the uniform distribution
+        a.fill(1.0 / p.size)
+    else:
+        np.divide(p, ps.total, out=a)
+    a += EPS
+    np.divide(Q, a, out=a)
+    a += EPS
+    np.log(a, out=a)
+    return _dot(Q, a)
 
 
-def _minmax_distribution(m: FloatArray) -> FloatArray:
-    lo, hi = m.min(), m.max()
-    if hi == lo:  # a constant map is the uniform distribution, not 0/0
-        return np.full_like(m, 1.0 / m.size)
-    return _as_distribution((m - lo) / (hi - lo))
+def _minmax_distribution(m: FloatArray, st: _Stats, out: FloatArray) -> FloatArray:
+    if st.constant:  # a constant map is the uniform distribution, not 0/0
+        out.fill(1.0 / m.size)
+        return out
+    np.subtract(m, st.lo, out=out)  # the division by the range is absorbed by the sum
+    out /= out.sum()
+    return out
 
 
-def _sim(p: FloatArray, q: FloatArray) -> float:
-    return float(np.minimum(_minmax_distribution(p), _minmax_distribution(q)).sum())
+def _sim(p: FloatArray, ps: _Stats, q: FloatArray, qs: _Stats, a: FloatArray, b: FloatArray) -> float:
+    pn, qn = _minmax_distribution(p, ps, a), _minmax_distribution(q, qs, b)
+    return float(np.minimum(pn, qn, out=pn).sum())
 
 
-def _binarise_adaptive(m: FloatArray) -> NDArray[np.bool_]:
+def _binarise_adaptive(m: FloatArray, st: _Stats) -> NDArray[np.bool_]:
     # Achanta et al. 2009: pixels at or above twice the mean; a constant map selects nothing.
-    if _is_constant(m):
+    if st.constant:
         return np.zeros(m.shape, dtype=bool)
-    out: NDArray[np.bool_] = m >= 2.0 * m.mean()
+    out: NDArray[np.bool_] = m >= 2.0 * st.mean
     return out
 
 
@@ -169,15 +209,12 @@ class FScore:
     f_beta: float
 
 
-def _f_beta(p: FloatArray, q: FloatArray, beta_squared: float,
+def _f_beta(p: FloatArray, ps: _Stats, q: FloatArray, qs: _Stats, beta_squared: float,
             gt_threshold: float | None) -> FScore:
-    pb = _binarise_adaptive(p)
-    if gt_threshold is None:
-        qb = _binarise_adaptive(q)
-    else:
-        qb = q >= gt_threshold * q.max()
-    hits = float(np.count_nonzero(pb & qb))
+    pb = _binarise_adaptive(p, ps)
+    qb = _binarise_adaptive(q, qs) if gt_threshold is None else q >= gt_threshold * qs.hi
     n_p, n_q = float(np.count_nonzero(pb)), float(np.count_nonzero(qb))
+    hits = float(np.count_nonzero(np.logical_and(pb, qb, out=pb)))
     precision = hits / n_p if n_p else 0.0
     recall = hits / n_q if n_q else 0.0
     denom = beta_squared * precision + recall
@@ -185,23 +222,30 @@ def _f_beta(p: FloatArray, q: FloatArray, beta_squared: float,
     return FScore(precision, recall, f)
 
 
+def _prepare(pred: NDArray[np.generic], gt: NDArray[np.generic], need_mass: bool = False
+             ) -> tuple[FloatArray, _Stats, FloatArray, _Stats, FloatArray, FloatArray]:
+    """Validated P (resized) and Q, their statistics, and two scratch maps."""
+    q = check_map(gt, "ground truth")
+    qs = _Stats.of(q)
+    if need_mass and qs.total <= 0.0:
+        raise ValueError("ground-truth map sums to zero (no attention recorded)")
+    p = resize_to_gt(pred, (q.shape[0], q.shape[1]))
+    return p, _Stats.of(p), q, qs, np.empty_like(q), np.empty_like(q)
+
+
 def cc(pred: NDArray[np.generic], gt: NDArray[np.generic]) -> float:
     """Pearson correlation of P (resized) and Q, in [-1, 1]; 0 when either map is constant."""
-    q = check_map(gt, "ground truth")
-    return _cc(resize_to_gt(pred, q.shape), q)
+    return _cc(*_prepare(pred, gt))
 
 
 def kld(pred: NDArray[np.generic], gt: NDArray[np.generic]) -> float:
     """KL(Q || P) in nats, ``sum Q log(eps + Q / (P + eps))`` with both maps summing to 1."""
-    q = check_map(gt, "ground truth")
-    _require_mass(q)
-    return _kld(resize_to_gt(pred, q.shape), q)
+    return _kld(*_prepare(pred, gt, need_mass=True))
 
 
 def sim(pred: NDArray[np.generic], gt: NDArray[np.generic]) -> float:
     """Histogram intersection ``sum min(P, Q)`` of min-max then sum-normalised maps, in [0, 1]."""
-    q = check_map(gt, "ground truth")
-    return _sim(resize_to_gt(pred, q.shape), q)
+    return _sim(*_prepare(pred, gt))
 
 
 def f_beta(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: float = 1.0,
@@ -209,21 +253,21 @@ def f_beta(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: flo
     """F-beta of P >= 2 mean(P) against Q binarised (Q >= 2 mean(Q), or Q >= t max(Q) for t)."""
     if beta_squared <= 0.0:
         raise ValueError(f"beta_squared must be positive, got {beta_squared}")
-    q = check_map(gt, "ground truth")
-    return _f_beta(resize_to_gt(pred, q.shape), q, beta_squared, gt_threshold)
+    p, ps, q, qs, _, _ = _prepare(pred, gt)
+    return _f_beta(p, ps, q, qs, beta_squared, gt_threshold)
 
 
 def map_metrics(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: float = 1.0,
                 gt_threshold: float | None = None) -> dict[str, float]:
-    """CC, KLD, SIM and F-beta with one validation and one resize; keys as in the JSON output."""
-    q = check_map(gt, "ground truth")
-    _require_mass(q)
-    p = resize_to_gt(pred, q.shape)
+    """CC, KLD, SIM and F-beta with one validation, one resize and shared reductions; keys as
+    in the JSON output. The ground truth must have positive mass."""
+    args = _prepare(pred, gt, need_mass=True)
+    p, ps, q, qs = args[:4]
     return {
-        "CC": _cc(p, q),
-        "KLD": _kld(p, q),
-        "SIM": _sim(p, q),
-        "F_beta": _f_beta(p, q, beta_squared, gt_threshold).f_beta,
+        "CC": _cc(*args),
+        "KLD": _kld(*args),
+        "SIM": _sim(*args),
+        "F_beta": _f_beta(p, ps, q, qs, beta_squared, gt_threshold).f_beta,
     }
 
 
@@ -342,7 +386,7 @@ def nss(pred: NDArray[np.generic], fixations: NDArray[np.generic],
     idx = fixation_indices(fixations, shape)
     if idx.size == 0:
         raise ValueError("no fixations")
-    if _is_constant(p):
+    if p.max() == p.min():
         return 0.0
     p = p / p.max()  # NSS is scale-free; this keeps the variance of tiny maps from underflowing
     return float(((p.ravel()[idx] - p.mean()) / p.std()).mean())
