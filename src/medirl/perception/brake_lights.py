@@ -2,21 +2,25 @@
 
 Inside the lead vehicle's box (model-input pixels):
 
-1. 3x3 median blur, then HSV with OpenCV's ranges (hue 0-179, S and V 0-255).
+1. 3x3 median blur, then HSV with OpenCV's ranges (hue 0-179, S and V 0-255). Boxes
+   lower than ``min_box_px`` are first enlarged by pixel replication to that height (and
+   lit pixels mapped back by block maximum): at 144x256 a far vehicle's lamps are one or
+   two pixels tall, and a 3x3 median at the native size would erase them.
 2. Red pixels: hue <= 10 or hue >= 160, with S >= 100 and V >= 100 (the paper's rule).
    Unlit tail lamps are red too, so brightness must also be anomalous for the vehicle:
 3. Each vehicle (by track id; untracked boxes share one slot) keeps two exponential
    running means and variances (rate ``running_rate``) of the V channel: ``lamp`` over
-   its red pixels in frames it was judged unlit (how bright its lamps are when off) and
-   ``body`` over the pixels of its box not found lit. A red pixel is lit when
+   its red-hue, saturated pixels (any V below the spatial threshold) in frames it was
+   judged unlit (how bright its lamps are when off) and ``body`` over the pixels of its box not found lit. A red pixel
+   is lit when its brightness is anomalous for that vehicle:
 
-       V > mu_lamp + k max(sigma_lamp, std_floor)                       (temporal anomaly)
-       or  V > max(mu_body + k sigma_body, bright_value)                (spatial anomaly)
+       V > mu_lamp + k max(sigma_lamp, std_floor)     (temporal: brighter than when off)
+       or  V > max(mu_body, bright_value)             (spatial: a bright lamp on the body)
 
-   with ``k = anomaly_k`` and the statistics of the frames before this one (the body
-   statistics of this frame's box on a vehicle's first frame; no temporal test before a
-   vehicle was seen unlit). The temporal test finds lamps brighter than they were when
-   off; the spatial one lamps that were never seen off (a vehicle braking when it appears).
+   with ``k = anomaly_k`` and the statistics of the frames before this one (this frame's
+   box for the body on a vehicle's first frame). A vehicle seen unlit without any red-hue
+   pixel has ``mu_lamp = 0``: any red pixel is then new. Before a vehicle was seen unlit
+   only the spatial test applies (a vehicle that appears while braking).
 4. The vehicle's lights are on when the lit pixels cover at least
    ``max(min_pixels, min_area * box area)`` pixels.
 5. Onset: on in this frame and off in the last frame this vehicle was seen. A vehicle whose
@@ -80,13 +84,16 @@ class _Track:
     lamp: RunningStats
     body: RunningStats
     lit: bool = False
+    seen_unlit: bool = False
 
 
-def red_mask(hsv: np.ndarray, config: BrakeLightConfig) -> np.ndarray:
-    """``[h, w]`` bool: red, saturated and bright pixels of an OpenCV HSV image."""
+def red_mask(hsv: np.ndarray, config: BrakeLightConfig, min_value: int | None = None) -> np.ndarray:
+    """``[h, w]`` bool: red, saturated pixels of an OpenCV HSV image with V >= ``min_value``
+    (default the config's)."""
     hue, sat, val = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     red_hue = (hue <= config.red_hue_low) | (hue >= config.red_hue_high)
-    return red_hue & (sat >= config.min_saturation) & (val >= config.min_value)
+    v_min = config.min_value if min_value is None else min_value
+    return red_hue & (sat >= config.min_saturation) & (val >= v_min)
 
 
 class BrakeLightDetector:
@@ -123,8 +130,13 @@ class BrakeLightDetector:
             return BrakeLightResult(mask, False, False, frame=index)
 
         cfg = self.config
-        crop = cv2.medianBlur(np.ascontiguousarray(frame[y0:y1, x0:x1]), 3)
-        hsv = cv2.cvtColor(crop, cv2.COLOR_RGB2HSV)
+        crop = np.ascontiguousarray(frame[y0:y1, x0:x1])
+        # a far vehicle's lamps are 1-2 px tall, which a 3x3 median would erase: blur at
+        # (at least) min_box_px, replicating pixels, and take lit pixels back by block max
+        up = max(1, int(np.ceil(cfg.min_box_px / (y1 - y0))))
+        if up > 1:
+            crop = np.repeat(np.repeat(crop, up, axis=0), up, axis=1)
+        hsv = cv2.cvtColor(cv2.medianBlur(crop, 3), cv2.COLOR_RGB2HSV)
         val = hsv[..., 2].astype(np.float32)
         red = red_mask(hsv, cfg)
         track = self._tracks.get(key)
@@ -132,16 +144,20 @@ class BrakeLightDetector:
         if track is None:
             track = _Track(RunningStats(cfg.running_rate), RunningStats(cfg.running_rate))
             track.body.update(val)
-        spatial = max(track.body.mean + cfg.anomaly_k * track.body.std, float(cfg.bright_value))
+        spatial = max(track.body.mean, float(cfg.bright_value))
         temporal = (track.lamp.mean + cfg.anomaly_k * max(track.lamp.std, cfg.std_floor)
-                    if track.lamp.count else np.inf)
+                    if track.seen_unlit else np.inf)
         lit_px = red & (val > min(spatial, temporal))
+        lit_orig = lit_px.reshape(y1 - y0, up, x1 - x0, up).any(axis=(1, 3)) if up > 1 else lit_px
         area = (x1 - x0) * (y1 - y0)
-        lit = bool(lit_px.sum() >= max(cfg.min_pixels, cfg.min_area * area))
+        lit = bool(lit_orig.sum() >= max(cfg.min_pixels, cfg.min_area * area))
         onset = lit and not first and not track.lit
 
         if not lit:
-            track.lamp.update(val[red])
+            track.seen_unlit = True
+            # too few lit pixels to call it on, yet those bright ones are no unlit-lamp sample
+            lamp_hue = red_mask(hsv, cfg, min_value=0) & (val < spatial)
+            track.lamp.update(val[lamp_hue] if lamp_hue.any() else np.zeros(1, np.float32))
         if not first:
             track.body.update(val[~lit_px])
         track.lit = lit
@@ -149,6 +165,6 @@ class BrakeLightDetector:
         if onset:
             self.onsets.append(index)
         if lit:
-            mask[y0:y1, x0:x1] = lit_px
+            mask[y0:y1, x0:x1] = lit_orig
         lit_boxes = box[None].astype(np.float32) if lit else np.zeros((0, 4), np.float32)
         return BrakeLightResult(mask, lit, onset, lit_boxes, frame=index)

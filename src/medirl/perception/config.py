@@ -19,6 +19,8 @@ class LaneConfig(StrictModel):
     hough_max_gap: float = Field(0.06, ge=0.0, description="largest gap joined into one segment, fraction of image height")
     min_abs_slope: float = Field(0.3, gt=0.0, description="segments flatter than this |dy/dx| are not lane markings")
     vp_tol: float = Field(0.04, gt=0.0, description="a lane marking passes this close to the vanishing point, fraction of width")
+    vp_gate: float = Field(0.06, gt=0.0, description="a vanishing point moving more than this fraction of width in one frame is rejected")
+    vp_smoothing: float = Field(0.7, ge=0.0, lt=1.0, description="weight of the previous vanishing point in its exponential smoothing")
     cluster_tol: float = Field(0.08, gt=0.0, description="segments whose bottom x differ by less than this fraction of width form one line")
     smoothing: float = Field(0.5, ge=0.0, lt=1.0, description="weight of the previous estimate in the exponential smoothing")
     jump_tol: float = Field(0.25, gt=0.0, description="a line moving more than this fraction of the lane width is a new line (no smoothing)")
@@ -26,7 +28,7 @@ class LaneConfig(StrictModel):
     missing_decay: float = Field(0.8, ge=0.0, le=1.0, description="confidence factor per frame a kept line was not seen")
     prior_lane_width: float = Field(0.8, gt=0.0, description="lane width at the bottom row, fraction of image width, when a side was never seen")
     lane_change_window: int = Field(5, ge=1, description="frame-to-frame steps whose median is the lateral speed")
-    lane_change_speed: float = Field(0.01, gt=0.0, description="median lateral speed (lane widths per frame) that flags a lane change; 0.01 = 0.15 lanes/s at 15 fps")
+    lane_change_speed: float = Field(0.015, gt=0.0, description="median lateral speed (lane widths per frame) that flags a lane change; 0.015 = 0.22 lanes/s at 15 fps")
     lane_change_hold: int = Field(0, ge=0, description="frames the flag stays on after the drift stops")
 
 
@@ -38,10 +40,11 @@ class BrakeLightConfig(StrictModel):
     min_saturation: int = Field(100, ge=0, le=255, description="minimum HSV saturation of a red pixel")
     min_value: int = Field(100, ge=0, le=255, description="minimum HSV value of a red pixel")
     anomaly_k: float = Field(3.0, ge=0.0, description="lit when V exceeds a running mean by k running stds (see brake_lights.py)")
-    std_floor: float = Field(8.0, ge=0.0, description="smallest std (V units) of a vehicle's unlit lamp brightness")
+    std_floor: float = Field(12.0, ge=0.0, description="smallest std (V units) of a vehicle's unlit lamp brightness")
     bright_value: int = Field(200, ge=0, le=255, description="red pixels at least this bright (V) and brighter than the body mean are lit whatever the history")
     running_rate: float = Field(0.2, gt=0.0, le=1.0, description="exponential update rate of a vehicle's brightness statistics")
-    min_area: float = Field(0.004, ge=0.0, description="lit area needed, fraction of the box area")
+    min_area: float = Field(0.01, ge=0.0, description="lit area needed, fraction of the box area (lamps are 2-7% of a rear view)")
+    min_box_px: int = Field(24, ge=1, description="boxes lower than this are enlarged by pixel replication before the 3x3 median")
     min_pixels: int = Field(2, ge=1, description="lit pixels needed whatever the box size")
 
 

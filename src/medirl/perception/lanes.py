@@ -10,20 +10,27 @@ Per frame (all in model-input pixels, ``y`` down):
    marking (both Canny edges of a painted stripe, and the dashes of a dashed line).
    Markings meeting the bottom left of the camera centre ``W/2`` are left boundaries
    (for lines through a vanishing point near the centre that is the slope sign, ``s < 0``),
-   the others right ones; the ego lane's boundaries are the nearest of each to ``W/2``.
+   the others right ones. Only segments whose line passes within ``vp_tol`` of the width
+   of this frame's vanishing-point estimate count: the length-weighted least-squares point
+   nearest to all steep, non-vertical segment lines, refined by trimming far lines
+   (vehicle edges and rain streaks do not point at it); the ego lane's boundaries are the nearest of each to ``W/2``.
    Each is fitted by length-weighted least squares over its segments' end points.
 3. Temporal smoothing per side: an exponential average of ``(s, b)`` with the previous
    estimate, unless the line moved by more than ``jump_tol`` lane widths (a new line, e.g.
    after crossing a marking), which is taken as measured. A side not seen keeps its last
    line for ``max_missing`` frames, then falls back to the prior lane (``prior_lane_width``
    of the image width at the bottom, symmetric about the centre).
-4. The vanishing point is the lines' intersection; ``horizon_y`` its row (clipped to the
-   image). Without lines: the previous one, else ``(W/2, horizon_prior H)``.
+4. The vanishing point is the lines' intersection, exponentially smoothed
+   (``vp_smoothing``); ``horizon_y`` its row (clipped to the image). The camera's pitch
+   does not jump, so a per-frame estimate farther than ``vp_gate`` of the width from the
+   tracked one is rejected (the segment filter of step 2 then uses the tracked point).
+   Without lines: the previous one, else ``(W/2, horizon_prior H)``.
 5. Lateral offset ``o = (W/2 - (x_L + x_R)/2) / (x_R - x_L)`` at the bottom row, in lane
    widths (0 = lane centre, +-0.5 = on a boundary, positive = right of centre). Crossing a
    marking makes ``o`` jump by about 1; unwrapping those jumps gives a continuous lateral
-   position ``p``. ``c = 1`` while ``|p_t - p_{t-K}| >= lane_change_drift`` over the last
-   ``K = lane_change_window`` frames, and for ``lane_change_hold`` frames after.
+   position ``p``. ``c = 1`` while the median of its last ``K = lane_change_window``
+   frame-to-frame steps is at least ``lane_change_speed`` lane widths per frame in size
+   (the median ignores single-frame misdetections), and for ``lane_change_hold`` frames after.
 """
 
 from __future__ import annotations
@@ -220,6 +227,10 @@ def intersect(a: LaneLine, b: LaneLine) -> tuple[float, float] | None:
     return float(a.x_at(y)), float(y)
 
 
+def _distance(p: tuple[float, float], q: tuple[float, float]) -> float:
+    return float(np.hypot(p[0] - q[0], p[1] - q[1]))
+
+
 def lateral_offset(left: LaneLine, right: LaneLine, width: int, height: int) -> float:
     """Ego position in the lane at the bottom row, in lane widths (0 centre, +0.5 on the right line)."""
     xl, xr = float(left.x_at(height)), float(right.x_at(height))
@@ -260,15 +271,15 @@ class LaneTracker:
         gray = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
         segments = detect_segments(gray, roi_top, cfg, exclude_boxes)
         vp_prior = self._vp or (w / 2.0, cfg.horizon_prior * h)
-        vp_frame = estimate_vanishing_point(segments, vp_prior, w, cfg) or vp_prior
+        vp_frame = estimate_vanishing_point(segments, vp_prior, w, cfg)
+        if vp_frame is None or (self._vp is not None and _distance(vp_frame, self._vp) > cfg.vp_gate * w):
+            vp_frame = vp_prior  # the camera's horizon does not jump between frames
         measured = fit_boundaries(segments, w, h, cfg, vp_frame)
 
         lane_px = self._lane_width_px(w, h)
-        seen = 0
         for side in (0, 1):
             new, old = measured[side], self._lines[side]
             if new is not None:
-                seen += 1
                 self._missing[side] = 0
                 if old is None or abs(float(new.x_at(h) - old.x_at(h))) > cfg.jump_tol * lane_px:
                     self._lines[side] = new
@@ -283,9 +294,16 @@ class LaneTracker:
 
         left = self._lines[0] or _default_line(-1, w, h, vp_prior, cfg.prior_lane_width)
         right = self._lines[1] or _default_line(+1, w, h, vp_prior, cfg.prior_lane_width)
-        vp = intersect(left, right) if (self._lines[0] or self._lines[1]) else None
+        measured_any = measured[0] is not None or measured[1] is not None
+        vp = intersect(left, right) if measured_any and (self._lines[0] or self._lines[1]) else None
         if vp is None or not (0.0 <= vp[1] < h) or not (-w <= vp[0] <= 2 * w):
             vp = vp_prior
+        elif self._vp is not None:
+            if _distance(vp, self._vp) > cfg.vp_gate * w:
+                vp = self._vp
+            else:
+                a = cfg.vp_smoothing
+                vp = (a * self._vp[0] + (1 - a) * vp[0], a * self._vp[1] + (1 - a) * vp[1])
         self._vp = (float(vp[0]), float(np.clip(vp[1], 0.0, h - 1.0)))
 
         offset = lateral_offset(left, right, w, h)
@@ -302,18 +320,21 @@ class LaneTracker:
         return self.config.prior_lane_width * w
 
     def _lane_change(self, offset: float) -> int:
-        """Unwrap the lateral offset across marking crossings and flag a sustained drift."""
+        """Unwrap the lateral offset across marking crossings and flag a sustained lateral speed."""
         if self._prev_offset is not None:
             step = offset - self._prev_offset
             step -= np.round(step)  # a jump of ~1 lane width is a crossing, not motion
             self._position += step
         self._prev_offset = offset
         self._history.append(self._position)
-        drift = abs(self._history[-1] - self._history[0])
-        if len(self._history) > 1 and drift >= self.config.lane_change_drift:
-            self._hold = self.config.lane_change_hold + 1
+        # the median step ignores a one-frame misdetection (it makes one step out and one back)
+        steps = np.diff(np.asarray(self._history))
+        if len(steps) and abs(float(np.median(steps))) >= self.config.lane_change_speed:
+            self._hold = self.config.lane_change_hold
+            return 1
+        flag = int(self._hold > 0)
         self._hold = max(self._hold - 1, 0)
-        return int(self._hold > 0)
+        return flag
 
 
 def lane_mask(estimate: LaneEstimate, shape: tuple[int, int], thickness_px: float = 3.0) -> np.ndarray:
