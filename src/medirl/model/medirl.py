@@ -115,7 +115,7 @@ class MedirlModel(nn.Module):
         S = int(log_policy.shape[2])
         g = self._grid_of(S, grid)
         if start.dim() == 1:
-            start = nn.functional.one_hot(start.long(), S).to(log_policy.dtype)
+            start = nn.functional.one_hot(start.long(), S).to(device=log_policy.device, dtype=log_policy.dtype)
         return state_visitation(self.mdp(g), log_policy, start, int(log_policy.shape[1]))
 
     def attention(

@@ -184,9 +184,10 @@ class Predictor:
         ior: InhibitionOfReturn | None = None
         grid: tuple[int, int] | None = None
         last: tuple[int, int] | None = None
+        device = self.model.input_mask.device
         for t, stack in enumerate(stacks):
             tic = time.perf_counter()
-            H, L, task, speed = _batched(stack)
+            H, L, task, speed = (x.to(device) for x in _batched(stack))
             g = (int(H.shape[-2]), int(H.shape[-1]))
             if grid is None:
                 grid = g
@@ -203,7 +204,7 @@ class Predictor:
                 start = cell_of_point(frame_size[1] / 2.0, frame_size[0] / 2.0, frame_size, g)
             with torch.inference_mode():
                 state.new_frame(H, L)
-                cell = torch.tensor([start])
+                cell = torch.tensor([start], device=device)
                 state.fixate(cell)
                 ior.visit(int(cell_index(cell, g[1])))
                 acc = torch.zeros(g[0] * g[1], dtype=torch.float64)
@@ -211,11 +212,11 @@ class Predictor:
                 for _ in range(K):
                     assert state.O is not None
                     log_pi = self.model.policy(self.model.reward(state.O, task, speed), g)
-                    p = self.model.attention(log_pi, cell_index(cell, g[1]), g).reshape(-1)
+                    p = self.model.attention(log_pi, cell_index(cell, g[1]), g).reshape(-1).cpu()
                     acc += p.to(torch.float64)
                     nxt = choose_fixation(p, ior.weights(), cfg.mode, gen)
                     ior.visit(nxt)
-                    cell = index_cell(torch.tensor([nxt]), g[1])
+                    cell = index_cell(torch.tensor([nxt], device=device), g[1])
                     state.fixate(cell)
                     cells.append((int(cell[0, 0]), int(cell[0, 1])))
             grid_map = (acc / acc.sum()).to(torch.float32).view(g).numpy()

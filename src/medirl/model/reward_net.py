@@ -74,11 +74,11 @@ class RewardNet(nn.Module):
         if O.dim() != 4 or O.shape[1] != self.in_channels:
             raise ValueError(f"RewardNet expects O [B, {self.in_channels}, n, m], got {tuple(O.shape)}")
         B, _, n, m = O.shape
-        tmap = task_maps(task.reshape(B), self.n_tasks, (n, m), O.dtype)
+        tmap = task_maps(task.reshape(B).to(O.device), self.n_tasks, (n, m), O.dtype)
         x = O
         if self.speed_fc is not None:
-            speed = speed_kmh if speed_kmh is not None else torch.full((B,), float("nan"))
-            s = self.speed_fc(speed_inputs(speed.reshape(B).to(O.dtype), self.speed_scale_kmh))
+            speed = speed_kmh if speed_kmh is not None else torch.full((B,), float("nan"), device=O.device)
+            s = self.speed_fc(speed_inputs(speed.reshape(B).to(device=O.device, dtype=O.dtype), self.speed_scale_kmh))
             x = torch.cat((x, s[:, :, None, None].expand(-1, -1, n, m)), dim=1)
         for conv, norm in zip(self.convs, self.norms, strict=True):
             x = norm(F.relu(conv(torch.cat((x, tmap), dim=1))))

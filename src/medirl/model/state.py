@@ -36,8 +36,8 @@ def fovea_mask(grid: tuple[int, int], cell: tuple[int, int], radius: float = 1.0
 def fovea_masks(grid: tuple[int, int], cells: torch.Tensor, radius: float = 1.0) -> torch.Tensor:
     """Batched :func:`fovea_mask`: ``cells [B, 2]`` (row, col) int64 -> ``[B, n, m]`` float32."""
     n, m = grid
-    rows = torch.arange(n, dtype=torch.float32).view(1, n, 1)
-    cols = torch.arange(m, dtype=torch.float32).view(1, 1, m)
+    rows = torch.arange(n, dtype=torch.float32, device=cells.device).view(1, n, 1)
+    cols = torch.arange(m, dtype=torch.float32, device=cells.device).view(1, 1, m)
     dr = rows - cells[:, 0].to(torch.float32).view(-1, 1, 1)
     dc = cols - cells[:, 1].to(torch.float32).view(-1, 1, 1)
     # A tiny tolerance keeps radius sqrt(2) (and friends) inclusive despite float rounding.
