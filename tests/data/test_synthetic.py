@@ -233,16 +233,21 @@ def test_merging_drivers_look_at_target_lane() -> None:
     assert not any(fx.target in ("target_lane", "target_vehicle") for fx in keeping)
 
 
-def test_lane_change_flag_moves_lanes() -> None:
+def test_lane_change_flag_marks_lateral_motion() -> None:
     cfg = SyntheticConfig(duration_s=(6.0, 6.0), drivers=1)
     video = render_video(4, "merging_in", 2, cfg)
     ex = video.scene.ego_x
-    moving = np.abs(np.gradient(ex)) > 1e-6
     flags = np.array([a["lane_change"] for a in video.annotations], dtype=bool)
-    assert flags.sum() >= 15  # >= 1 s at 15 fps
-    assert np.all(moving[flags[:-1].nonzero()[0][1:]])
-    assert not np.any(moving[~flags & (np.arange(len(ex)) > 0) & (np.arange(len(ex)) < len(ex) - 1)
-                             & ~np.roll(flags, 1) & ~np.roll(flags, -1)])
+    assert flags.sum() >= 15  # 1.2-2 s at 15 fps
+    on = np.flatnonzero(flags)
+    assert np.array_equal(on, np.arange(on[0], on[-1] + 1))  # one manoeuvre
+    step = np.diff(ex)
+    assert np.all(np.abs(step[on[1]:on[-1]]) > 1e-3)  # moving while flagged
+    assert np.all(step[: on[0] - 1] == 0) and np.all(step[on[-1] + 1:] == 0)  # still before and after
+    assert abs(ex[-1] - ex[0]) == pytest.approx(cfg.lane_width_m)
+    # the ego lane index switches exactly once, when the camera crosses the marking
+    lanes = [a["ego_lane"]["index"] for a in video.annotations]
+    assert sum(a != b for a, b in zip(lanes, lanes[1:], strict=False)) == 1
 
 
 def test_splits_within_task() -> None:

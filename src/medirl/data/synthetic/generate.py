@@ -156,7 +156,9 @@ def generate_dataset(out_dir: Path | str, n_videos: int, seed: int, config: Synt
     drivers = driver_pool(seed, config)
     tasks = assign_tasks(n_videos, config)
     splits = assign_splits(tasks, seed, config.split)
-    png = [cv2.IMWRITE_PNG_COMPRESSION, 3]
+    # Sensor noise makes frames hard to deflate; Huffman-only coding is ~2x faster than
+    # zlib level 3 and no larger on them (benchmarks/synthetic.py).
+    png = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY]
     counts: Counter[str] = Counter()
     targets: Counter[str] = Counter()
     with open(out / "fixations.csv", "w", newline="") as f_fix, \
