@@ -97,8 +97,8 @@ class MedirlModel(nn.Module):
 
     def reward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
         """Reward ``[B, S, A]`` of foveated states ``O [B, C, n, m]`` (disabled groups zeroed)."""
-        mask: torch.Tensor = self.input_mask
-        return self.reward_net(O * mask, task, speed_kmh)
+        reward: torch.Tensor = self.reward_net(O * self.get_buffer("input_mask"), task, speed_kmh)
+        return reward
 
     def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
         return self.reward(O, task, speed_kmh)
@@ -106,7 +106,8 @@ class MedirlModel(nn.Module):
     def policy(self, reward: torch.Tensor, grid: tuple[int, int] | None = None) -> torch.Tensor:
         """Soft-optimal log-policy ``[B, T, S, A]`` of ``reward [B, S, A]`` (T = horizon)."""
         g = self._grid_of(int(reward.shape[1]), grid)
-        return soft_value_iteration(self.mdp(g), reward, self.horizon, discount=self.discount)
+        log_policy: torch.Tensor = soft_value_iteration(self.mdp(g), reward, self.horizon, discount=self.discount)
+        return log_policy
 
     def visitation(
         self, log_policy: torch.Tensor, start: torch.Tensor, grid: tuple[int, int] | None = None

@@ -184,7 +184,7 @@ class Predictor:
         ior: InhibitionOfReturn | None = None
         grid: tuple[int, int] | None = None
         last: tuple[int, int] | None = None
-        device = self.model.input_mask.device
+        device = self.model.get_buffer("input_mask").device
         for t, stack in enumerate(stacks):
             tic = time.perf_counter()
             H, L, task, speed = (x.to(device) for x in _batched(stack))
@@ -313,7 +313,7 @@ class PredictionWriter:
         if self._writer is None:
             h, w = frame.shape[:2]
             path = self.out_dir / f"{video}_overlay.mp4"
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), float(fps or self.config.overlay_fps), (w, h))
+            writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), float(fps or self.config.overlay_fps), (w, h))
             if not writer.isOpened():
                 raise OSError(f"could not open video writer for {path}")
             self._writer = writer

@@ -82,5 +82,5 @@ class RewardNet(nn.Module):
             x = torch.cat((x, s[:, :, None, None].expand(-1, -1, n, m)), dim=1)
         for conv, norm in zip(self.convs, self.norms, strict=True):
             x = norm(F.relu(conv(torch.cat((x, tmap), dim=1))))
-        r = self.head(torch.cat((x, tmap), dim=1))  # [B, A, n, m]
+        r: torch.Tensor = self.head(torch.cat((x, tmap), dim=1))  # [B, A, n, m]
         return r.flatten(2).transpose(1, 2)  # [B, S, A]
