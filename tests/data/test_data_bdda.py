@@ -92,3 +92,22 @@ def test_bdda_malformed_speed_table_is_named(bdda_root: Path) -> None:
         open_dataset("bdda", bdda_root).video("1001")
     with pytest.raises(DatasetFormatError, match="split folders training, validation, test"):
         open_dataset("bdda", bdda_root / "training")
+
+
+def test_bdda_prepare_uses_the_cropped_maps(bdda_root: Path, tmp_path: Path) -> None:
+    import csv
+
+    from medirl.config.root import load_config
+    from medirl.data.prepare import prepare_dataset, resize_map
+
+    cfg = load_config(overrides=["data.map_size=[36,64]"])
+    ds = open_dataset("bdda", bdda_root)
+    report = prepare_dataset(ds, tmp_path / "prep", cfg.data, cfg.maps, videos=["1001"])
+    maps = np.load(tmp_path / "prep" / "maps" / "1001.npy")
+    with (tmp_path / "prep" / "important.csv").open() as fh:
+        sources = [r["map_source"] for r in csv.DictReader(fh)]
+    assert sources == ["gt"] * 37 + ["excluded"] * 3
+    assert np.allclose(maps[:37].sum(axis=(1, 2)), 1.0, atol=1e-5) and not maps[37:].any()
+    expected = resize_map(ds.video("1001").frame(20).gt_map, (36, 64))
+    assert np.allclose(maps[20], expected, atol=1e-6)
+    assert report["exclusions"]["excluded"]["frame_without_gt_map"]["count"] == 3

@@ -112,7 +112,7 @@ def prepare_video(
     used: dict[int, Frame] = {}
     points: list[np.ndarray] = [np.zeros((0, 2)) for _ in range(n)]
     size: tuple[int, int] | None = getattr(video, "size", None)
-    gt_sources: dict[int, np.ndarray] = {}
+    has_gt = np.zeros(n, dtype=bool)
     maps_path = out / "maps" / f"{video.name}.npy"
     maps_path.parent.mkdir(parents=True, exist_ok=True)
     frame_maps = np.lib.format.open_memmap(maps_path, mode="w+", dtype=np.float32, shape=(n, *shape))
@@ -132,8 +132,12 @@ def prepare_video(
                                  "" if f.onset is None else f"{f.onset:.4f}", "" if f.duration is None else f"{f.duration:.4f}"])
         summary.fixations += len(frame.fixations)
         if frame.gt_map is not None and data_cfg.map_source != "fixations":
-            gt_sources[frame.index] = resize_map(frame.gt_map, shape)
-        frame.gt_map = None  # the resized copy is enough; keep memory at one full-size map
+            # park the resized map in the output file: memory stays at one map, not one video
+            resized = resize_map(frame.gt_map, shape)
+            if resized.sum() > 0:
+                frame_maps[frame.index] = resized.astype(np.float32)
+                has_gt[frame.index] = True
+        frame.gt_map = None
     if size is None and any(len(p) for p in points):
         raise ValueError(f"video {video.name!r}: fixations but no frame size known")
     scaled = [scale_points(p, size, shape) if len(p) and size is not None else np.zeros((0, 2)) for p in points]
@@ -147,8 +151,8 @@ def prepare_video(
         if data_cfg.map_source in ("auto", "fixations") and has_fix:
             m = fixation_map_window(scaled, index, tuple(maps_cfg.window), shape, maps_cfg.sigma_px)
             sources[index] = "fixations"
-        elif data_cfg.map_source in ("auto", "gt") and index in gt_sources and gt_sources[index].sum() > 0:
-            m = gt_sources[index]
+        elif data_cfg.map_source in ("auto", "gt") and has_gt[index]:
+            m = np.asarray(frame_maps[index], dtype=np.float64)
             sources[index] = "gt"
         if m is None or m.sum() <= 0:
             sources[index] = "none"
