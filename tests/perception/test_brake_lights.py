@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-from geometry_frames import Car, H, Scene, W, draw
+from geometry_frames import Car, H, Scene, W, draw, synthetic_run
 
 from medirl.perception.brake_lights import BrakeLightDetector, red_mask
 from medirl.perception.config import BrakeLightConfig
@@ -89,3 +89,26 @@ def test_tiny_or_offscreen_box_is_unlit() -> None:
     dets = Detections(np.array([[10, 10, 11.5, 11.5], [300, 10, 320, 30]]), [0.9, 0.9], ["car", "car"])
     assert not det.update(frame, dets, 0).lit
     assert not det.update(frame, dets, 1).lit
+
+
+def precision_recall(truth: np.ndarray, pred: np.ndarray) -> tuple[float, float]:
+    tp = int((truth & pred).sum())
+    return tp / max(int(pred.sum()), 1), tp / max(int(truth.sum()), 1)
+
+
+@pytest.mark.slow
+def test_synthetic_world_brake_lights() -> None:
+    """Acceptance: per-frame lit/unlit precision and recall >= 0.95, onsets within 2 frames."""
+    run = synthetic_run()
+    has_lead = run.brake[:, 0] >= 0
+    truth = run.brake[has_lead, 0] == 1
+    assert truth.sum() > 100 and (~truth).sum() > 100
+    precision, recall = precision_recall(truth, run.brake[has_lead, 1] == 1)  # given the true lead
+    assert precision >= 0.95 and recall >= 0.95
+    precision, recall = precision_recall(truth, run.brake[has_lead, 2] == 1)  # with our own lead choice
+    assert precision >= 0.95 and recall >= 0.95
+    assert len(run.onsets_true) >= 3
+    for video, frame in run.onsets_true:
+        assert any(v == video and abs(f - frame) <= 2 for v, f in run.onsets_found), (video, frame)
+    for video, frame in run.onsets_found:  # and no onset that is not one
+        assert any(v == video and abs(f - frame) <= 2 for v, f in run.onsets_true), (video, frame)

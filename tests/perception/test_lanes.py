@@ -1,16 +1,11 @@
-"""Ego-lane tracking, vanishing point and lane-change flag on drawn road frames.
-
-IoU of the ego-lane boundaries (the metric of the acceptance checks, also used on the
-synthetic world in test_scene_geometry_synthetic.py): both boundaries of the estimate and
-of the truth are drawn as lines ``thickness`` px wide from the bottom edge up to the
-truth's upper end points; IoU of the two drawn pixel sets.
-"""
+"""Ego-lane tracking, vanishing point and lane-change flag, on drawn road frames and on the
+synthetic world (IoU metrics: :func:`geometry_frames.boundary_iou`, :func:`geometry_frames.polygon_iou`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from geometry_frames import Car, H, Scene, W, draw
+from geometry_frames import Car, H, Scene, W, boundary_iou, draw, polygon_iou, synthetic_run
 
 from medirl.perception.config import LaneConfig
 from medirl.perception.lanes import (
@@ -22,35 +17,6 @@ from medirl.perception.lanes import (
     lane_mask,
     lateral_offset,
 )
-
-
-def truth_estimate(left: np.ndarray, right: np.ndarray, shape: tuple[int, int]) -> LaneEstimate:
-    """A LaneEstimate through the true boundary end points ``[[x, y], [x, y]]``."""
-    lft = LaneLine.through(tuple(left[0]), tuple(left[1]))
-    rgt = LaneLine.through(tuple(right[0]), tuple(right[1]))
-    vp = intersect(lft, rgt) or (shape[1] / 2, 0.0)
-    return LaneEstimate(lft, rgt, vp, vp[1], 0.0, 0, 1.0, shape[0], shape[1])
-
-
-def boundary_iou(est: LaneEstimate, left: np.ndarray, right: np.ndarray, thickness: float = 5.0) -> float:
-    shape = (est.height, est.width)
-    y_top = float(max(left[:, 1].min(), right[:, 1].min()))
-    truth = truth_estimate(left, right, shape)
-    cut = np.arange(shape[0])[:, None] >= y_top  # compare the rows the truth covers
-
-    def drawn(e: LaneEstimate) -> np.ndarray:
-        return (lane_mask(e, shape, thickness) > 0.5) & cut
-
-    a, b = drawn(est), drawn(truth)
-    return float((a & b).sum() / max((a | b).sum(), 1))
-
-
-def polygon_iou(est: LaneEstimate, left: np.ndarray, right: np.ndarray) -> float:
-    shape = (est.height, est.width)
-    y_top = float(max(left[:, 1].min(), right[:, 1].min()))
-    a = ego_lane_mask(est, shape, y_top) > 0
-    b = ego_lane_mask(truth_estimate(left, right, shape), shape, y_top) > 0
-    return float((a & b).sum() / max((a | b).sum(), 1))
 
 
 def scene_truth(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -171,3 +137,19 @@ def test_masks_draw_the_boundaries_and_the_lane() -> None:
     assert xs.max() + 0.5 <= xr < xs.max() + 1.5
     small = ego_lane_mask(est, (12, 16))  # a grid-sized raster of the same lane
     assert small[11, 8] == 1.0 and small[11, 0] == 0.0
+
+
+@pytest.mark.slow
+def test_synthetic_world_lanes_and_lane_change() -> None:
+    """Acceptance: ego-lane boundary IoU >= 0.7 and lane-change flags right on >= 95% of frames."""
+    run = synthetic_run()
+    assert len(run.video) > 600
+    assert run.lane_iou.mean() >= 0.7  # 5-px boundary lines, mean over frames
+    assert np.median(run.lane_iou) >= 0.7
+    assert run.lane_poly_iou.mean() >= 0.9
+    correct = run.lane_change[:, 0] == run.lane_change[:, 1]
+    assert correct.mean() >= 0.95
+    merging = np.array([t == "merging_in" for t in run.task])
+    assert run.lane_change[merging, 0].any()  # the check sees real lane changes
+    assert correct[merging].mean() >= 0.9  # inside merging videos only (causal detection lags ~3 frames)
+    assert correct[~merging].mean() >= 0.97

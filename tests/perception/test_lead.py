@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from geometry_frames import Car, Scene, draw
+import pytest
+from geometry_frames import Car, Scene, draw, synthetic_run
 
 from medirl.perception.detections import Detections
 from medirl.perception.lanes import LaneEstimate, LaneLine, LaneTracker
@@ -72,3 +73,13 @@ def test_lead_in_drawn_scenes(rng: np.random.Generator) -> None:
         truth = max(in_lane, key=lambda i: cars[i].nearness) if in_lane else None
         hits += select_lead_vehicle(det, est, (144, 256)) == truth
     assert hits / trials >= 0.95
+
+
+@pytest.mark.slow
+def test_synthetic_world_lead_vehicle() -> None:
+    """Acceptance: the lead (or no lead) is chosen right on >= 95% of frames with several vehicles."""
+    run = synthetic_run()
+    several = run.n_vehicles >= 2
+    assert several.sum() > 300
+    assert (run.lead[several, 0] >= 0).mean() > 0.5  # most of them do have a lead
+    assert (run.lead[several, 0] == run.lead[several, 1]).mean() >= 0.95
