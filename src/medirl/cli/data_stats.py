@@ -23,11 +23,15 @@ log = logging.getLogger(__name__)
 def stats(dataset: str | None, root: Path | None, loader_options: tuple[str, ...], scan_maps: bool,
           json_out: Path | None, config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
     """Print the size of a dataset: videos and frames per split, observers, fixations, tasks, exclusions."""
+    from tqdm import tqdm
+
     from medirl.data.inspect import dataset_stats, stats_table
 
     config = load_cli_config(config_files, overrides)
     ds = open_from_cli(config, dataset, root, loader_options)
-    numbers = dataset_stats(ds, scan_maps=scan_maps)
+    numbers = dataset_stats(
+        ds, scan_maps=scan_maps, progress=lambda it: tqdm(list(it), desc=f"stats {ds.name}", unit="video", leave=False)
+    )
     click.echo(stats_table(numbers))
     for note in numbers["notes"]:
         log.info("%s", note)

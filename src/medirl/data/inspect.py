@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from medirl.data.datasets.base import IndexedVideo
 from medirl.data.types import SPLITS, TASKS, Dataset, Frame, Video
 
 
@@ -17,7 +19,9 @@ def _frame_task(video: Video, index: int) -> str | None:
     return meta.task
 
 
-def dataset_stats(ds: Dataset, scan_maps: bool = False) -> dict[str, Any]:
+def dataset_stats(
+    ds: Dataset, scan_maps: bool = False, progress: Callable[[Iterable[str]], Iterable[str]] = lambda it: it
+) -> dict[str, Any]:
     """Videos, frames, observers, fixations, tasks and exclusions of ``ds``.
 
     Fixations and metadata are counted without decoding pixels. With ``scan_maps`` every
@@ -32,7 +36,7 @@ def dataset_stats(ds: Dataset, scan_maps: bool = False) -> dict[str, Any]:
     frame_tasks = Counter[str]()
     scanpath_videos = 0
     usable = 0
-    for name in ds.video_names():
+    for name in progress(ds.video_names()):
         split = ds.split_of(name)
         video = ds.video(name)
         videos[split] += 1
@@ -100,8 +104,12 @@ def pick_frames(ds: Dataset, n: int, split: str | None = None, seed: int = 0) ->
     out: list[Frame] = []
     for name in chosen:
         video = ds.video(name)
-        usable = [f.index for f in video.frames(load_image=False, load_map=False)] if hasattr(video, "fixations_of") else list(range(len(video)))
-        with_fix = [i for i in usable if getattr(video, "fixations_of", lambda i: [1])(i)]
+        if isinstance(video, IndexedVideo):
+            usable = [f.index for f in video.frames(load_image=False, load_map=False)]
+            with_fix = [i for i in usable if video.fixations_of(i)]
+        else:
+            usable = list(range(len(video)))
+            with_fix = [i for i in usable if video.frame(i, load_image=False).fixations]
         pool = with_fix or usable
         if not pool:
             continue

@@ -49,18 +49,18 @@ def resize_map(gt_map: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """A ground-truth map resized to ``shape = (h, w)`` (area averaging), clipped at 0, summing to 1 (or 0)."""
     import cv2
 
-    m = np.asarray(gt_map, dtype=np.float32)
-    if m.shape != tuple(shape):
-        m = cv2.resize(m, (shape[1], shape[0]), interpolation=cv2.INTER_AREA)
-    m = np.clip(m.astype(np.float64), 0.0, None)
-    total = m.sum()
+    src = np.asarray(gt_map, dtype=np.float32)
+    if src.shape != tuple(shape):
+        src = np.asarray(cv2.resize(src, (shape[1], shape[0]), interpolation=cv2.INTER_AREA), dtype=np.float32)
+    m = np.clip(src.astype(np.float64), 0.0, None)
+    total = float(m.sum())
     return m / total if total > 0 else m
 
 
 def scale_points(points: np.ndarray, frame_size: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
     """Frame-pixel points ``[N, 2]`` (x, y) to map pixels of ``shape = (h, w)``."""
     sy, sx = shape[0] / frame_size[0], shape[1] / frame_size[1]
-    return np.asarray(points, dtype=np.float64) * np.array([sx, sy])
+    return np.asarray(np.asarray(points, dtype=np.float64) * np.array([sx, sy]), dtype=np.float64)
 
 
 @dataclass
@@ -142,6 +142,7 @@ def prepare_video(
         raise ValueError(f"video {video.name!r}: fixations but no frame size known")
     scaled = [scale_points(p, size, shape) if len(p) and size is not None else np.zeros((0, 2)) for p in points]
     mean = MeanMap(shape)
+    window = (int(maps_cfg.window[0]), int(maps_cfg.window[1]))
     sources: list[str] = ["excluded"] * n
     for index in range(n):
         if index not in used:
@@ -149,7 +150,7 @@ def prepare_video(
         m: np.ndarray | None = None
         has_fix = sum(len(scaled[k]) for k in range(max(0, index - maps_cfg.window[0]), min(n, index + maps_cfg.window[1] + 1))) > 0
         if data_cfg.map_source in ("auto", "fixations") and has_fix:
-            m = fixation_map_window(scaled, index, tuple(maps_cfg.window), shape, maps_cfg.sigma_px)
+            m = fixation_map_window(scaled, index, window, shape, maps_cfg.sigma_px)
             sources[index] = "fixations"
         elif data_cfg.map_source in ("auto", "gt") and has_gt[index]:
             m = np.asarray(frame_maps[index], dtype=np.float64)
@@ -169,8 +170,9 @@ def prepare_video(
     kls: list[float | None] = [None] * n
     for index in range(n):
         if sources[index] in ("fixations", "gt") and video_mean.sum() > 0:
-            kls[index] = kl = kl_divergence(frame_maps[index], video_mean, maps_cfg.kl_eps)
-            mask[index] = kl >= maps_cfg.important_kl
+            value = kl_divergence(frame_maps[index], video_mean, maps_cfg.kl_eps)
+            kls[index] = value
+            mask[index] = value >= maps_cfg.important_kl
     length = maps_cfg.sequence_length
     if n == 1:
         # a still image (one-frame video) has no temporal context: the KL rule against its own

@@ -157,9 +157,8 @@ class VideoFileReader:
     def read_gray(self, index: int) -> np.ndarray:
         """Frame ``index`` as ``[H, W]`` float32 (mean over colour channels; maps are gray)."""
         frame = self.read_bgr(index)
-        if frame.ndim == 3:
-            return frame.astype(np.float32).mean(axis=2)
-        return frame.astype(np.float32)
+        gray = frame.astype(np.float32).mean(axis=2) if frame.ndim == 3 else frame.astype(np.float32)
+        return np.asarray(gray, dtype=np.float32)
 
     def close(self) -> None:
         with self._lock:
@@ -189,15 +188,16 @@ def read_map_image(path: Path) -> np.ndarray:
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise format_error(path, "a map image readable by OpenCV (png/jpg)")
-    image = np.asarray(image)
-    if image.ndim == 3:
-        image = image[:, :, :3].astype(np.float32).mean(axis=2)
-    return image.astype(np.float32)
+    arr = np.asarray(image)
+    if arr.ndim == 3:
+        arr = arr[:, :, :3].astype(np.float32).mean(axis=2)
+    return np.asarray(arr, dtype=np.float32)
 
 
 def image_size(path: Path) -> tuple[int, int]:
     """``(H, W)`` of an image file (decodes it once; used to validate fixations)."""
-    return read_image_rgb(path).shape[:2]  # type: ignore[return-value]
+    shape = read_image_rgb(path).shape
+    return (int(shape[0]), int(shape[1]))
 
 
 def load_mat_variable(path: Path, variable: str) -> np.ndarray:

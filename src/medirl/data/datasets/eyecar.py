@@ -222,10 +222,11 @@ class EyeCarGaze:
         for stimulus, rows in self.parts.rows.items():
             for observer, seq in rows.groupby("observer", sort=True):
                 seq = seq.sort_values("row")
+                x = seq["GazeX"].to_numpy(dtype=np.float64)
+                y = seq["GazeY"].to_numpy(dtype=np.float64)
                 yield GazeSamples(
-                    t=seq["row"].to_numpy(dtype=np.float64) / ROWS_PER_SECOND,
-                    x=seq["GazeX"].to_numpy(dtype=np.float64), y=seq["GazeY"].to_numpy(dtype=np.float64),
-                    valid=None, observer=str(observer), stimulus=stimulus, space="screen",
+                    t=seq["row"].to_numpy(dtype=np.float64) / ROWS_PER_SECOND, x=x, y=y,
+                    valid=np.isfinite(x) & np.isfinite(y), observer=str(observer), stimulus=stimulus, space="screen",
                     features={f: seq[f].to_numpy(dtype=np.float64) for f in FEATURES},
                 )
 

@@ -59,7 +59,7 @@ def column_as_float(frame: pd.DataFrame, column: str, path: Path, *, allow_missi
     if bad.any():
         k = int(np.flatnonzero(bad)[0])
         raise format_error(f"{path}, line {int(frame['_line'].iloc[k])}", f"a number in column {column!r}", repr(raw.iloc[k]))
-    return values
+    return np.asarray(values, dtype=np.float64)
 
 
 def column_as_int(frame: pd.DataFrame, column: str, path: Path) -> np.ndarray:
