@@ -12,6 +12,8 @@ import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from medirl.config.base import ConfigError, build_config
 from medirl.config.root import MedirlConfig
@@ -27,7 +29,8 @@ from medirl.data.synthetic.generate import (
     generate_dataset,
     render_video,
 )
-from medirl.data.synthetic.render import BRAKE_LIT_RGB, BRAKE_UNLIT_RGB
+from medirl.data.synthetic.render import BRAKE_LIT_RGB, BRAKE_UNLIT_RGB, f_task
+from medirl.data.types import TASKS
 
 SMALL = SyntheticConfig(duration_s=(2.0, 3.0), drivers=3)
 
@@ -307,3 +310,82 @@ def test_generic_loader_reads_it(small_set: Path) -> None:
     assert np.array_equal(frame.image, png)
     assert frame.fixations and all(0 <= f.x < 256 for f in frame.fixations)
     assert frame.meta.extra["annotation"]["frame"] == 3
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), index=st.integers(0, 50), task=st.sampled_from(TASKS),
+       size=st.sampled_from([(72, 128), (144, 256), (96, 224)]))
+def test_annotation_laws(seed: int, index: int, task: str, size: tuple[int, int]) -> None:
+    h, w = size
+    cfg = SyntheticConfig(height=h, width=w, duration_s=(0.8, 1.2), drivers=2)
+    video = render_video(index, task, seed, cfg)
+    for frame, ann in zip(video.frames, video.annotations, strict=True):
+        assert frame.shape == (h, w, 3) and frame.dtype == np.uint8
+        vx, vy = ann["vanishing_point"]
+        assert 0 < vx < w and 0 < vy < h
+        # every marking line runs from the image border to the vanishing point, left to right
+        xs_bottom = []
+        for (x0, y0), (x1, y1) in ann["lanes"]:
+            assert (x1, y1) == (vx, vy)
+            assert -0.01 <= x0 <= w + 0.01 and vy < y0 <= h + 0.01
+            assert y0 == pytest.approx(h) or x0 in (0.0, float(w))
+            xs_bottom.append(_line_x([[x0, y0], [x1, y1]], float(h)))
+        assert xs_bottom == sorted(xs_bottom)
+        assert ann["task"] == f_task(bool(ann["lane_change"]), bool(ann["signal"]))
+        assert ann["signal"] == int(bool(ann["traffic_lights"]))
+        if task != "braking":
+            assert not ann["traffic_lights"]
+        if task != "merging_in":
+            assert ann["lane_change"] == 0 and ann["target_lane"] is None
+        for v in ann["vehicles"]:
+            x0, y0, x1, y1 = v["box"]
+            assert 0 <= x0 < x1 <= w and 0 <= y0 < y1 <= h
+            assert v["lane"] in (-1, 0, 1) and v["lead"] == (v["id"] == ann["lead_id"])
+            assert 0 < v["visible"] <= 1
+            assert not v["brake_onset"] or v["brake_lit"]
+        for tl in ann["traffic_lights"]:
+            assert tl["state"] in ("green", "yellow", "red")
+    for fx in video.fixations:
+        assert 0 <= fx.x < w and 0 <= fx.y < h
+        assert all(fx.onset <= k / cfg.fps < fx.onset + fx.duration for k in fx.frames)
+
+
+def test_lit_lights_stay_bright_at_night_in_rain() -> None:
+    cfg = SyntheticConfig(duration_s=(5.0, 5.0), drivers=1, night_prob=1.0, rain_prob=1.0)
+    video = render_video(0, "braking", 8, cfg)
+    assert video.scene.time_of_day == "night" and video.scene.weather == "rain"
+    lit, body = [], []
+    for frame, ann in zip(video.frames, video.annotations, strict=True):
+        for v in ann["vehicles"]:
+            if v["brake_lit"] and min(v["brake_lights_visible"], default=0) == 1.0:
+                lit += [frame[b[1]:b[3], b[0]:b[2]].reshape(-1, 3) for b in v["brake_lights"]]
+                x0, y0, x1, y1 = v["box"]
+                body.append(frame[y0:y1, x0:x1].reshape(-1, 3))
+    px = np.concatenate(lit).astype(int)
+    assert len(px) > 50
+    assert np.all((px[:, 0] >= 220) & (px[:, 1] <= 70) & (px[:, 2] <= 70))
+    # the rest of the car is dimmed: its median brightness is far below the lights'
+    assert np.median(np.concatenate(body).max(axis=1)) < 150
+
+
+def test_brake_light_attention_by_hand() -> None:
+    light = [[10, 10, 14, 12], [30, 10, 34, 12]]
+    veh = {"id": 7, "lead": True, "brake_lit": True, "brake_lights": light, "brake_onset": False}
+    anns = [
+        {"frame": 0, "vehicles": [{**veh, "brake_lit": False}]},
+        {"frame": 1, "vehicles": [{**veh, "brake_onset": True}]},
+        {"frame": 2, "vehicles": [veh]},
+        {"frame": 3, "vehicles": [veh]},  # outside a 2-frame window
+    ]
+    points = {
+        0: np.array([[12.0, 11.0]]),  # before the onset: not counted
+        1: np.array([[12.0, 11.0], [50.0, 50.0]]),  # a hit and a miss
+        2: np.array([[8.5, 9.0], [36.9, 14.9], [37.0, 11.0]]),  # two hits within 3 px, one just outside
+        3: np.array([[12.0, 11.0]]),
+    }
+    res = brake_light_attention(anns, points, fps=10.0, width=100, height=50, window_s=0.2, dilate_px=3.0)
+    assert (res.onsets, res.fixations, res.hits) == (1, 5, 3)
+    assert res.hit_rate == pytest.approx(3 / 5)
+    # each dilated light is 10 x 8 px = 80 px of 5000, two of them
+    assert res.area_fraction == pytest.approx(160 / 5000)
+    assert res.lift == pytest.approx(0.6 / 0.032)
