@@ -157,3 +157,15 @@ def test_dreyeve_malformed_tables_are_named(dreyeve_root: Path) -> None:
     (dreyeve_root / "dr(eye)ve_design.txt").write_text("1\tMorning\tSunny\n")
     with pytest.raises(DatasetFormatError, match=r"dr\(eye\)ve_design\.txt, line 1: expected 6 tab-separated fields"):
         open_dataset("dreyeve", dreyeve_root)
+
+
+def test_dreyeve_stats_count_blank_maps(dreyeve_root: Path) -> None:
+    from medirl.data.inspect import dataset_stats
+
+    ds = open_dataset("dreyeve", dreyeve_root, val_fraction=0.0)
+    quick = dataset_stats(ds)
+    assert quick["frames"] == {"train": N + 4, "val": 0, "test": 5} and quick["frames_usable"] is None
+    full = dataset_stats(ds, scan_maps=True)
+    assert full["frames_usable"] == N + 4 + 5 - 2  # run 01 frame 3 and run 38 frame 1 are blank
+    assert full["exclusions"]["blank_gt_map"] == 2
+    assert full["observers"] == 1 and full["fixations"] == 4

@@ -100,3 +100,16 @@ def test_eyecar_malformed_export_is_named(eyecar_root: Path) -> None:
     (eyecar_root / "ID2Frame.csv").write_text(HEADER.replace(',"GazeY"', "") + _row(1, 1, "S_1", "1", "2", "1", "5"))
     with pytest.raises(DatasetFormatError, match=r"ID2Frame\.csv.*GazeY"):
         open_dataset("eyecar", eyecar_root)
+
+
+def test_eyecar_frames_as_numbered_images(eyecar_root: Path, tmp_path: Path) -> None:
+    from data_helpers import write_image
+
+    frames = tmp_path / "eyecar_images"
+    for k in range(1, 13):  # 1-based image numbers, as exported frames usually are
+        write_image(frames / "Day_Rain_High_1" / f"{k:04d}.png", coded_frame(k - 1, (108, 192)))
+    video = open_dataset("eyecar", eyecar_root, frames=frames, fps=15.0).video("Day_Rain_High_1")
+    assert len(video) == 12 and video.size == (108, 192)
+    assert [decode_frame(video.frame(i).image) for i in (0, 7, 11)] == [0, 7, 11]
+    fix = video.scanpaths()["ID1"][1][1]
+    assert (fix.x, fix.y) == (pytest.approx(10.0), pytest.approx(10.0))  # (100, 100) screen px / 10
