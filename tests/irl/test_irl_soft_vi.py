@@ -221,8 +221,9 @@ def test_numerically_stable_at_extremes(dtype: torch.dtype) -> None:
     start = torch.zeros(mdp.num_states, dtype=dtype)
     start[mdp.state_of(32, 32)] = 1.0
     vis = state_visitation(mdp, log_pi, start)
-    assert bool(torch.isfinite(vis.per_step).all()) and bool(torch.isfinite(vis.stays).all())
-    assert float((vis.per_step.sum(-1) - 1).abs().max()) < 10 * tol
+    per_step = vis.per_step.detach()
+    assert bool(torch.isfinite(per_step).all()) and bool(torch.isfinite(vis.stays.detach()).all())
+    assert float((per_step.sum(-1) - 1).abs().max()) < 10 * tol
     (grad,) = torch.autograd.grad((vis.stays * torch.linspace(-1, 1, mdp.num_states, dtype=dtype)).sum(), reward)
     assert bool(torch.isfinite(grad).all())
     closed = maxent_gradient(mdp, reward, start, horizon, torch.zeros_like(reward), discount=0.98)

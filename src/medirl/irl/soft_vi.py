@@ -194,6 +194,7 @@ class _SoftVIFunction(torch.autograd.Function):
         ctx: Any, reward: Tensor, nxt: Tensor, num_actions: int, horizon: int, discount: float, want_q: bool
     ) -> tuple[Tensor, Tensor, Tensor]:
         log_pi, values = _soft_vi_forward(_reward_internal(reward), nxt, num_actions, horizon, discount)
+        ctx.set_materialize_grads(False)  # unused outputs give None, not [B, H, S, A] zeros
         ctx.save_for_backward(log_pi, nxt)
         ctx.discount = discount
         ctx.state_reward = reward.dim() == 2
@@ -209,6 +210,8 @@ class _SoftVIFunction(torch.autograd.Function):
         ctx: Any, g_log_pi: Tensor | None, g_values: Tensor | None, g_q: Tensor | None
     ) -> tuple[Tensor | None, ...]:
         log_pi, nxt = ctx.saved_tensors
+        if g_log_pi is None and g_values is None and g_q is None:
+            return None, None, None, None, None, None
         horizon = log_pi.shape[0]
         grad_r = _soft_vi_backward(
             log_pi, nxt, ctx.discount,
@@ -339,6 +342,7 @@ class _VisitationFunction(torch.autograd.Function):
     def forward(ctx: Any, log_pi: Tensor, start: Tensor, nxt: Tensor) -> tuple[Tensor, Tensor]:
         log_pi_i = log_pi.permute(1, 3, 2, 0).contiguous()
         visits, stays, _ = _visitation_forward(log_pi_i, start.t().contiguous(), nxt)
+        ctx.set_materialize_grads(False)
         ctx.save_for_backward(log_pi_i, visits, nxt)
         return visits.permute(2, 0, 1), stays.t()
 
@@ -347,6 +351,8 @@ class _VisitationFunction(torch.autograd.Function):
         ctx: Any, g_visits: Tensor | None, g_stays: Tensor | None
     ) -> tuple[Tensor | None, ...]:
         log_pi_i, visits, nxt = ctx.saved_tensors
+        if g_visits is None and g_stays is None:
+            return None, None, None
         g_log_pi, g_start = _visitation_backward(
             log_pi_i, visits, nxt,
             g_visits.permute(1, 2, 0).contiguous() if g_visits is not None else None,
