@@ -49,7 +49,7 @@ def pool_to_grid(image: np.ndarray, grid: tuple[int, int], reduce: Reduce = "mea
     squeeze = arr.ndim == 2
     x = arr[None] if squeeze else arr
     if reduce == "mean":
-        out = np.einsum("nh,chw,mw->cnm", wr, x.astype(np.float64), wc) / ((h / n) * (w / m))
+        out = (wr @ x.astype(np.float64) @ wc.T) / ((h / n) * (w / m))
     elif reduce == "max":
         x = x.astype(np.float32)
         rows = np.stack([x[:, wr[i] > 0, :].max(axis=1) for i in range(n)], axis=1)  # [C, n, W]
