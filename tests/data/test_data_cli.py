@@ -139,3 +139,21 @@ def test_prepare_eyecar_detects_fixations_from_raw_gaze(tmp_path: Path) -> None:
     assert frames[0] <= 1 and frames[-1] >= 58 and len(frames) >= 50
     first = [f for f in fixes if int(f["frame"]) == 5][0]
     assert (float(first["x"]), float(first["y"])) == (pytest.approx(401, abs=1.5), pytest.approx(300, abs=1))
+
+
+def test_loader_options_from_config_and_command_line(deng_root: Path, tmp_path: Path) -> None:
+    from medirl.data.datasets import open_configured
+    from medirl.data.datasets.base import load_mat_variable
+
+    cfg = load_config(overrides=["data.dataset=deng2016", f"data.root={deng_root}", "data.options.observers=non_drivers", "data.split_seed=4"])
+    ds = open_configured(cfg.data)
+    ones = int(load_mat_variable(deng_root / "eye_tracking_data" / "bottom-up attention" / "5.mat", "fixationPts").sum())
+    assert ds.video("5").fixation_count() == ones
+    assert ds.splits == open_dataset("deng2016", deng_root, split_seed=4).splits != open_dataset("deng2016", deng_root).splits
+    out = tmp_path / "s.json"
+    runner = CliRunner()
+    result = runner.invoke(cli, ["data", "stats", "--dataset", "deng2016", "--root", str(deng_root),
+                                 "--option", "observers=drivers", "--set", "data.options.observers=non_drivers", "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    drivers = open_dataset("deng2016", deng_root)
+    assert json.loads(out.read_text())["fixations"] == sum(drivers.video(n).fixation_count() for n in drivers.video_names())

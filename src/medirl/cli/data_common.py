@@ -32,23 +32,17 @@ def open_from_cli(config: Any, dataset: str | None, root: Path | None, loader_op
     """Open the dataset named on the command line (or in the config), with the config's split settings."""
     import yaml
 
-    from medirl.data.datasets import DATASETS, open_dataset
-    from medirl.data.datasets import dataset_options as known_options
+    from medirl.data.datasets import DATASETS, open_configured
 
     name = dataset or config.data.dataset
     if name not in DATASETS:
         raise click.BadParameter(f"unknown dataset {name!r}; expected one of {', '.join(DATASETS)}", param_hint="--dataset")
-    where = root if root is not None else (Path(config.data.root) if config.data.root else None)
-    if where is None:
+    if root is None and not config.data.root:
         raise click.BadParameter("give the dataset folder with --root (or data.root in the config)", param_hint="--root")
-    options: dict[str, Any] = dict(config.data.options)
+    options: dict[str, Any] = {}
     for text in loader_options:
         if "=" not in text:
             raise click.BadParameter(f"{text!r}: expected KEY=VALUE", param_hint="--option")
         key, raw = text.split("=", 1)
         options[key.strip()] = yaml.safe_load(raw) if raw.strip() else None
-    accepted = known_options(name)
-    for key, value in (("split_seed", config.data.split_seed), ("split_rule", config.data.split_rule)):
-        if key in accepted:
-            options.setdefault(key, value)
-    return open_dataset(name, where, **options)
+    return open_configured(config.data, name, root, **options)

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from medirl.data.config import DataConfig
 from medirl.data.datasets.base import DatasetFormatError, IndexedDataset, IndexedVideo, LoadReport
 from medirl.data.datasets.bdda import open_bdda
 from medirl.data.datasets.dada2000 import open_dada2000
@@ -72,6 +73,26 @@ def open_dataset(name: str, root: str | Path, **options: Any) -> IndexedDataset:
     return DATASETS[name](root, **options)
 
 
+def open_configured(
+    data_cfg: DataConfig, name: str | None = None, root: str | Path | None = None, **options: Any
+) -> IndexedDataset:
+    """Open the dataset a ``data`` config section names (``name``/``root`` override it).
+
+    Loader options are ``data.options`` updated by ``options``; ``data.split_seed`` and
+    ``data.split_rule`` apply unless given there.
+    """
+    dataset = name or data_cfg.dataset
+    where = root if root is not None else data_cfg.root
+    if where is None:
+        raise ValueError(f"dataset {dataset!r}: no root folder (give one, or set data.root)")
+    merged: dict[str, Any] = {**data_cfg.options, **options}
+    accepted = dataset_options(dataset)
+    for key, value in (("split_seed", data_cfg.split_seed), ("split_rule", data_cfg.split_rule)):
+        if key in accepted:
+            merged.setdefault(key, value)
+    return open_dataset(dataset, where, **merged)
+
+
 __all__ = [
     "DATASETS",
     "DatasetFormatError",
@@ -79,5 +100,6 @@ __all__ = [
     "IndexedVideo",
     "LoadReport",
     "dataset_options",
+    "open_configured",
     "open_dataset",
 ]
