@@ -19,7 +19,7 @@ from medirl.config.base import ConfigError, build_config
 from medirl.config.root import MedirlConfig
 from medirl.data.synthetic import SyntheticConfig
 from medirl.data.synthetic.checks import brake_light_attention
-from medirl.data.synthetic.drivers import _line_x
+from medirl.data.synthetic.drivers import WEIGHTS, _line_x
 from medirl.data.synthetic.generate import (
     FIXATION_HEADER,
     FRAMES_HEADER,
@@ -221,6 +221,21 @@ def test_drivers_look_at_lit_brake_lights_after_onset(braking_videos: list) -> N
     assert hit_rate >= 20 * chance
 
 
+def test_attention_weights_steer_the_drivers() -> None:
+    base = SyntheticConfig(duration_s=(4.0, 4.0), drivers=3)
+    only_vp = base.model_copy(update={"attention": {c: 0.0 for c in WEIGHTS if c != "vanishing_point"}})
+    normal = render_video(0, "lane_keeping", 3, base)
+    steered = render_video(0, "lane_keeping", 3, only_vp)
+    assert np.array_equal(normal.frames[5], steered.frames[5])  # the world is the same
+    # onsets still capture gaze (that does not depend on the weights); everything else is the VP
+    chosen = [fx for fx in steered.fixations if fx.target not in ("brake_light", "traffic_light")]
+    assert {fx.target for fx in chosen} == {"vanishing_point"} and len(chosen) > 0.8 * len(steered.fixations)
+    assert len({fx.target for fx in normal.fixations}) >= 4
+    vp = np.array([normal.annotations[fx.frames[0]]["vanishing_point"] for fx in chosen if fx.frames])
+    xy = np.array([(fx.x, fx.y) for fx in chosen if fx.frames])
+    assert np.median(np.hypot(*(xy - vp).T)) < 8.0
+
+
 def test_merging_drivers_look_at_target_lane() -> None:
     cfg = SyntheticConfig(duration_s=(6.0, 6.0), drivers=4)
     video = render_video(1, "merging_in", 9, cfg)
@@ -272,6 +287,8 @@ def test_config_section_and_errors() -> None:
         build_config(MedirlConfig, overrides=["synthetic.tasks=[flying]"])
     with pytest.raises(ConfigError, match="synthetic.colour"):
         build_config(MedirlConfig, overrides=["synthetic.colour=1"])
+    with pytest.raises(ConfigError, match="synthetic.attention"):
+        build_config(MedirlConfig, overrides=["synthetic.attention={staring: 1.0}"])
     with pytest.raises(ConfigError, match="duration_s"):
         build_config(MedirlConfig, overrides=["synthetic.duration_s=[5,3]"])
 

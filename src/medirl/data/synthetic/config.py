@@ -50,8 +50,10 @@ class SyntheticConfig(StrictModel):
     )
     rain_streaks: int = Field(120, ge=0, description="rain streaks per frame at 144x256 (scaled by area)")
     noise_std: float = Field(2.0, ge=0, description="sensor noise std (day; doubled at night), grey levels")
-    brake_capture_s: float = Field(
-        0.6, gt=0, le=3.0, description="window after a brake-light onset in which drivers look at it, seconds"
+    attention: dict[str, float] = Field(
+        default_factory=dict,
+        description="override of the drivers' base weight per target category (see docs/synthetic.md), "
+        "e.g. {vanishing_point: 2.0}",
     )
 
     @field_validator("tasks")
@@ -62,6 +64,18 @@ class SyntheticConfig(StrictModel):
         unknown = [t for t in value if t not in TASKS]
         if unknown:
             raise ValueError(f"unknown tasks {unknown}; expected some of {list(TASKS)}")
+        return value
+
+    @field_validator("attention")
+    @classmethod
+    def _known_categories(cls, value: dict[str, float]) -> dict[str, float]:
+        from medirl.data.synthetic.drivers import WEIGHTS
+
+        unknown = sorted(set(value) - set(WEIGHTS))
+        if unknown:
+            raise ValueError(f"unknown target categories {unknown}; expected some of {sorted(WEIGHTS)}")
+        if any(w < 0 for w in value.values()):
+            raise ValueError("weights must be >= 0")
         return value
 
     @model_validator(mode="after")

@@ -10,7 +10,7 @@ driver's own preference for each category) -- the documented, scene-dependent ru
 - lit brake lights are targets themselves; a brake-light **onset** of the lead vehicle
   captures the next fixation that starts after the driver's reaction latency (captured
   with probability ``p_capture``; the ongoing fixation is cut short if needed), so the
-  lights are fixated within ``brake_capture_s`` (0.6 s) of switching on;
+  lights are fixated within about 0.6 s of switching on;
 - while planning and doing a lane change (from 1.2 s before it starts), the target lane
   and its vehicles dominate and the vanishing point and lead lose weight;
 - a visible traffic light (its lit lamp) is a target, more so while yellow or red, and a
@@ -21,6 +21,7 @@ Positions get the driver's own bias and isotropic noise (pixels, scaled with the
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -125,8 +126,8 @@ def _event_target(ann: dict[str, Any], kind: str, oid: int, rng: np.random.Gener
     return None
 
 
-def _candidates(ann: dict[str, Any], width: int, height: int, drv: Driver, rng: np.random.Generator
-                ) -> list[tuple[float, float, float, str]]:
+def _candidates(ann: dict[str, Any], width: int, height: int, drv: Driver, rng: np.random.Generator,
+                weights: Mapping[str, float]) -> list[tuple[float, float, float, str]]:
     """Weighted targets ``(weight, x, y, category)`` of one frame for one driver."""
     scale = width / 256.0
     vp_x, hy = ann["vanishing_point"]
@@ -134,7 +135,7 @@ def _candidates(ann: dict[str, Any], width: int, height: int, drv: Driver, rng: 
     out: list[tuple[float, float, float, str]] = []
 
     def add(cat: str, x: float, y: float, factor: float = 1.0) -> None:
-        out.append((WEIGHTS[cat] * drv.preference[cat] * factor, x, y, cat))
+        out.append((weights[cat] * drv.preference[cat] * factor, x, y, cat))
 
     add("vanishing_point", vp_x + rng.normal(0, 3 * scale), hy + abs(rng.normal(2 * scale, 2 * scale)),
         0.5 if merging else 1.0)
@@ -163,8 +164,12 @@ def _candidates(ann: dict[str, Any], width: int, height: int, drv: Driver, rng: 
 
 
 def simulate_driver(annotations: list[dict[str, Any]], fps: float, width: int, height: int, drv: Driver,
-                    rng: np.random.Generator) -> list[SimFixation]:
-    """One driver's scanpath over a video described by its per-frame ``annotations``."""
+                    rng: np.random.Generator, weights: Mapping[str, float] | None = None) -> list[SimFixation]:
+    """One driver's scanpath over a video described by its per-frame ``annotations``.
+
+    ``weights`` overrides entries of :data:`WEIGHTS` (base weight per target category).
+    """
+    weights = {**WEIGHTS, **(weights or {})}
     n = len(annotations)
     end = n / fps
     scale = width / 256.0
@@ -185,8 +190,10 @@ def simulate_driver(annotations: list[dict[str, Any]], fps: float, width: int, h
                 if choice is not None:
                     break
         if choice is None:
-            cands = _candidates(ann, width, height, drv, rng)
+            cands = _candidates(ann, width, height, drv, rng, weights)
             w = np.array([c[0] for c in cands])
+            if w.sum() <= 0:  # every category weighted 0 by the config: uniform over candidates
+                w = np.ones(len(cands))
             pick = cands[int(rng.choice(len(cands), p=w / w.sum()))]
             choice = (pick[1], pick[2], pick[3])
         # An onset that falls due during this fixation cuts it short (exogenous capture).

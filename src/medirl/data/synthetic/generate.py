@@ -91,7 +91,7 @@ def render_video(index: int, task: str, seed: int, config: SyntheticConfig,
     fixations: list[SimFixation] = []
     for d, drv in enumerate(drivers):
         fixations += simulate_driver(annotations, scene.fps, config.width, config.height, drv,
-                                     _rng(seed, 0, index, 3 + d))
+                                     _rng(seed, 0, index, 3 + d), config.attention)
     return SyntheticVideo(scene, frames, annotations, fixations)
 
 
