@@ -60,6 +60,7 @@ def test_prepare_cli_outputs_and_important_frames(small_root: Path, tmp_path: Pa
     assert [int(r["important"]) for r in rows] == [0] * 6 + [1, 1]
     assert (out / "samples.csv").read_text().splitlines() == ["video,split,start,length", "v,train,6,2"]
     report = json.loads((out / "report.json").read_text())
+    assert report["gaze_source"] == "dataset" and report["gaze"] is None
     assert report["totals"]["fixations"] == 10 and report["totals"]["observers"] == 2
     assert report["totals"]["frames"] == 11 and report["totals"]["important_frames"] == 2
     assert report["prepare_exclusions"] == {"frame_without_fixations_or_map": 1}
@@ -128,9 +129,10 @@ def test_prepare_eyecar_detects_fixations_from_raw_gaze(tmp_path: Path) -> None:
         rows.append(f'"{k + 1}",{k + 1},"Day_Sunny_Town_1",3.8,3.9,720,725,{gx},{gy},NA,NA\n')
     rows += [f'"{61 + k}",NA,NA,NA,NA,NA,NA,NA,NA,NA,NA\n' for k in range(10)]
     (root / "ID4Frame.csv").write_text(EYECAR_HEADER + "".join(rows))
-    cfg = load_config(overrides=["data.gaze_source=detect", "data.map_size=[54,96]"])
+    cfg = load_config(overrides=["data.map_size=[54,96]"])  # gaze_source auto: EyeCar has raw gaze
     ds = open_dataset("eyecar", root)
     report = prepare_dataset(ds, tmp_path / "out", cfg.data, cfg.maps, gaze_cfg=cfg.gaze)
+    assert report["gaze_source"] == "detect"
     gaze = report["gaze"]
     assert (gaze["sequences_in"], gaze["sequences_kept"], gaze["fixations_kept"]) == (1, 1, 2)
     with (tmp_path / "out" / "fixations.csv").open() as fh:

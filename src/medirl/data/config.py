@@ -25,6 +25,7 @@ class DataConfig(StrictModel):
     map_source: Literal["auto", "fixations", "gt"] = Field(
         "auto", description="frame maps from fixations, from the dataset's ground-truth maps, or auto (fixations where a frame has any, else its map)"
     )
-    gaze_source: Literal["dataset", "detect"] = Field(
-        "dataset", description="fixations as the dataset gives them, or re-detected from its raw gaze with medirl.gaze (EyeCar)"
+    gaze_source: Literal["auto", "dataset", "detect"] = Field(
+        "auto", description="fixations as the dataset gives them ('dataset'), re-detected from its raw gaze with the paper's "
+        "rules in medirl.gaze ('detect'), or 'auto' = detect where the dataset has raw gaze (EyeCar), else dataset"
     )

@@ -231,7 +231,10 @@ def prepare_dataset(
 
     detected: dict[str, list[list[Fixation]]] | None = None
     gaze_report: dict[str, Any] | None = None
-    if data_cfg.gaze_source == "detect":
+    gaze_mode = data_cfg.gaze_source
+    if gaze_mode == "auto":
+        gaze_mode = "detect" if getattr(ds, "gaze_source", None) is not None else "dataset"
+    if gaze_mode == "detect":
         detected, gaze_report = detect_fixations(ds, gaze_cfg or GazeConfig())
 
     out = Path(out)
@@ -265,7 +268,7 @@ def prepare_dataset(
         "options": getattr(ds, "options", {}),
         "map_size": list(shape),
         "map_source": data_cfg.map_source,
-        "gaze_source": data_cfg.gaze_source,
+        "gaze_source": gaze_mode,
         "important_kl": maps_cfg.important_kl,
         "sequence_length": maps_cfg.sequence_length,
         "totals": {
