@@ -50,7 +50,6 @@ def encode(dataset_name: str, root: Path, out: Path, split: str | None, videos: 
     are verified and kept). Under torchrun (RANK / WORLD_SIZE set) each rank encodes
     every WORLD_SIZE-th video into the same store.
     """
-    import torch
     from tqdm import tqdm
 
     from medirl.data.datasets import open_dataset
@@ -59,9 +58,6 @@ def encode(dataset_name: str, root: Path, out: Path, split: str | None, videos: 
 
     cfg = load_cli_config(config_files, overrides).perception
     rank, world = _rank_world()
-    if cfg.device == "cpu" and world > 1:
-        # ranks share the machine's cores
-        torch.set_num_threads(max(1, (os.cpu_count() or 1) // world))
     dataset = open_dataset(dataset_name, root)
     names = dataset.video_names(split)
     if videos:
