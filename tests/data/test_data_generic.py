@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from data_helpers import coded_frame, decode_frame, write_image, write_video
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from medirl.data.datasets import DatasetFormatError, open_dataset
 
@@ -120,3 +122,35 @@ def test_generic_missing_pieces(generic_root: Path, tmp_path: Path) -> None:
         open_dataset("generic", generic_root, colour=True)
     with pytest.raises(ValueError, match="unknown dataset"):
         open_dataset("kitti", generic_root)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    points=st.lists(
+        st.tuples(st.integers(0, 3), st.floats(-5, 52, allow_nan=False), st.floats(-5, 36, allow_nan=False), st.sampled_from(["a", "b", "007"])),
+        max_size=30,
+    )
+)
+def test_generic_fixations_round_trip(tmp_path_factory: pytest.TempPathFactory, points: list[tuple[int, float, float, str]]) -> None:
+    root = tmp_path_factory.mktemp("roundtrip")
+    for k in range(4):
+        write_image(root / "videos" / "clip" / f"{k:06d}.png", np.zeros((H, W, 3), np.uint8))
+    rows = "".join(f"clip,{f},{x!r},{y!r},{o}\n" for f, x, y, o in points)
+    (root / "fixations.csv").write_text("video,frame,x,y,observer\n" + rows)
+    ds = open_dataset("generic", root)
+    video = ds.video("clip")
+    inside = [(f, x, y, o) for f, x, y, o in points if 0 <= x < W and 0 <= y < H]
+    got = [(i, fx.x, fx.y, fx.observer) for i in range(4) for fx in video.fixations_of(i)]
+    assert got == sorted(inside, key=lambda p: p[0])
+    assert ds.report.counts().get("fixation_outside_frame", 0) == len(points) - len(inside)
+
+
+@settings(max_examples=40, deadline=None)
+@given(bits=st.lists(st.booleans(), min_size=12, max_size=12))
+def test_binary_map_points_are_pixel_centres(bits: list[bool]) -> None:
+    from medirl.data.datasets.base import points_from_binary_map
+
+    binary = np.array(bits, dtype=np.uint8).reshape(3, 4)
+    pts = points_from_binary_map(binary)
+    assert len(pts) == int(binary.sum())
+    assert all(binary[int(y - 0.5), int(x - 0.5)] == 1 for x, y in pts)
