@@ -12,6 +12,7 @@ RSS is its own.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
@@ -25,14 +26,17 @@ import numpy as np
 from medirl.eval import metrics as M
 
 
-def median_ms(fn: Callable[[], object], repeats: int) -> float:
+def median_ms(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median wall-clock and CPU (process) milliseconds of ``fn``. On a shared machine the CPU
+    time is what the code costs; the wall time adds waiting for a core."""
     fn()  # warm-up
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return 1000.0 * float(np.median(times))
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return 1000.0 * float(np.median(wall)), 1000.0 * float(np.median(cpu))
 
 
 def blob(shape: tuple[int, int], rng: np.random.Generator, n: int = 3) -> np.ndarray:
@@ -47,7 +51,7 @@ def blob(shape: tuple[int, int], rng: np.random.Generator, n: int = 3) -> np.nda
     return out
 
 
-def bench_map_metrics(repeats: int) -> list[tuple[str, float, str]]:
+def bench_map_metrics(repeats: int) -> list[tuple[str, tuple[float, float], str]]:
     rng = np.random.default_rng(0)
     Q = blob((1080, 1920), rng)
     P_full = blob((1080, 1920), rng)
@@ -66,7 +70,7 @@ def bench_map_metrics(repeats: int) -> list[tuple[str, float, str]]:
     return rows
 
 
-def bench_sauc(repeats: int) -> list[tuple[str, float, str]]:
+def bench_sauc(repeats: int) -> list[tuple[str, tuple[float, float], str]]:
     rng = np.random.default_rng(1)
     shape = (1080, 1920)
     P = blob(shape, rng)
@@ -106,34 +110,36 @@ def stream_child(root: Path) -> None:
     from medirl.eval.evaluate import evaluate_dirs
     from medirl.eval.io import read_fixations_csv
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     fixations = read_fixations_csv(root / "FIX.csv")
     result = evaluate_dirs(root / "pred", root / "gt", fixations)
-    seconds = time.perf_counter() - t0
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert set(result.means()) == {"CC", "KLD", "SIM", "NSS", "AUC_Judd", "AUC_Borji", "sAUC", "IG", "F_beta"}
     negs = result.conventions["sAUC"]["negatives_per_frame"]["median"]
-    print(f"{len(result.per_frame)} {seconds:.4f} {negs}")
+    print(f"{len(result.per_frame)} {seconds:.4f} {cpu:.4f} {negs}")
 
 
-def bench_stream(n_frames: int, n_videos: int, fix_per_frame: int, runs: int) -> list[tuple[str, float, str]]:
+def bench_stream(n_frames: int, n_videos: int, fix_per_frame: int, runs: int) -> list[tuple[str, tuple[float, float], str]]:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         t0 = time.perf_counter()
         write_stream_case(root, n_frames, n_videos, fix_per_frame)
         print(f"wrote {n_frames} frame pairs in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-        rates, peaks = [], []
+        rates, cpu_rates, peaks = [], [], []
         negs = 0.0
         for _ in range(runs):
             before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
             out = subprocess.run([sys.executable, __file__, "--child", str(root)], check=True,
                                  capture_output=True, text=True).stdout.split()
             peaks.append(max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024.0)
-            frames, seconds, negs = int(out[0]), float(out[1]), float(out[2])
+            frames, seconds, cpu, negs = int(out[0]), float(out[1]), float(out[2]), float(out[3])
             rates.append(frames / seconds)
+            cpu_rates.append(frames / cpu)
     label = (f"evaluate_dirs, {n_frames} PNG pairs 144x256, {fix_per_frame} fix/frame, "
              f"{n_videos} videos (~{negs:.0f} s-AUC negatives/frame), all 9 metrics")
-    return [(label + ": frames/s", float(np.median(rates)), ">= 500"),
-            (label + ": peak RSS (MiB, child process)", float(max(peaks)), "< 1024")]
+    peak = float(max(peaks))
+    return [(label + ": frames/s", (float(np.median(rates)), float(np.median(cpu_rates))), ">= 500"),
+            (label + ": peak RSS (MiB, child process)", (peak, peak), "< 1024")]
 
 
 def main() -> None:
@@ -148,13 +154,16 @@ def main() -> None:
     if args.child:
         stream_child(args.child)
         return
+    load = os.getloadavg()
     rows = bench_map_metrics(args.repeats) + bench_sauc(args.repeats)
     rows += bench_stream(args.frames, args.videos, args.fix_per_frame, args.stream_runs)
-    print("| benchmark | median | target |")
-    print("|---|---|---|")
-    for name, value, target in rows:
+    print(f"load average before: {load[0]:.1f} (1 min), {os.cpu_count()} CPUs")
+    print("| benchmark | median (wall clock) | median (CPU time) | target |")
+    print("|---|---|---|---|")
+    for name, (wall, cpu), target in rows:
         unit = "" if ("frames/s" in name or "MiB" in name) else " ms"
-        print(f"| {name} | {value:.1f}{unit} | {target} |")
+        cpu_cell = "-" if "MiB" in name else f"{cpu:.1f}{unit}"
+        print(f"| {name} | {wall:.1f}{unit} | {cpu_cell} | {target} |")
 
 
 if __name__ == "__main__":

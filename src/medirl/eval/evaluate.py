@@ -80,20 +80,35 @@ class NegativePool:
             start = end
         self.unit = np.concatenate(parts) if parts else np.zeros((0, 2))
         self._index_cache: dict[tuple[int, int], M.IntArray] = {}
+        self._count_cache: dict[tuple[int, int], M.IntArray] = {}
 
     def __len__(self) -> int:
         return len(self.unit)
 
-    def indices(self, frame: str, shape: tuple[int, int]) -> M.IntArray:
-        """Flat pixel indices in a ``shape`` frame of the fixations of every video but ``frame``'s."""
+    def _pool_indices(self, shape: tuple[int, int]) -> M.IntArray:
         if shape not in self._index_cache:
             H, W = shape
             # Normalised coordinates are within [0, 1] by construction (fixations were checked
             # against their own frame), so the border rule of fixation_indices applies.
             self._index_cache[shape] = M.fixation_indices(self.unit * np.array([W, H]), shape)
-        idx = self._index_cache[shape]
+        return self._index_cache[shape]
+
+    def indices(self, frame: str, shape: tuple[int, int]) -> M.IntArray:
+        """Flat pixel indices in a ``shape`` frame of the fixations of every video but ``frame``'s."""
+        idx = self._pool_indices(shape)
         start, end = self.slices[self.per_frame_video[frame]]
         return np.concatenate([idx[:start], idx[end:]])
+
+    def counts(self, frame: str, shape: tuple[int, int]) -> M.IntArray:
+        """Number of negatives on each pixel of a ``shape`` frame ``[H * W]`` for ``frame``:
+        the whole pool's counts (cached per size) minus those of ``frame``'s own video."""
+        n = shape[0] * shape[1]
+        if shape not in self._count_cache:
+            self._count_cache[shape] = np.bincount(self._pool_indices(shape), minlength=n)
+        start, end = self.slices[self.per_frame_video[frame]]
+        own = np.bincount(self._pool_indices(shape)[start:end], minlength=n)
+        out: M.IntArray = self._count_cache[shape] - own
+        return out
 
 
 @dataclass
@@ -236,7 +251,7 @@ def _evaluate_frame(name: str, pred: M.FloatArray, gt: M.FloatArray, fixations: 
     video = fixations.video.get(name, name) if fixations is not None and fixations.has_video else name
     record: dict[str, Any] = {"frame": name, "video": video}
     if q.sum() > 0.0:
-        record.update(M.map_metrics(p, q, cfg.f_beta_squared, cfg.f_beta_gt_threshold))
+        record.update(M.map_metrics(p, q, cfg.f_beta_squared, cfg.f_beta_gt_threshold, validate=False))
     else:
         skipped["empty_gt_map"] += 1
     if fixations is None or pool is None:
@@ -249,23 +264,27 @@ def _evaluate_frame(name: str, pred: M.FloatArray, gt: M.FloatArray, fixations: 
         b = (M.resize_bilinear(baseline_map, shape) if baseline_map is not None
              else centre_bias(np.zeros(shape), cfg.centre_bias_sigma))
         baselines[shape] = b
-    record["NSS"] = M.nss(p, pts, shape)
-    record["IG"] = M.information_gain(p, pts, baselines[shape], shape)
-    pos_idx = np.unique(M.fixation_indices(pts, shape))
-    if pos_idx.size < p.size:
-        record["AUC_Judd"] = M.auc_judd(p, pts, shape)
-    else:
+    exact = cfg.sauc_variant == "exact"
+    counts = pool.counts(name, shape) if exact else None
+    record.update(M.fixation_metrics(p, pts, shape, baselines[shape], cfg.auc_borji_splits, cfg.seed,
+                                     negative_counts=counts, validate=False))
+    if "AUC_Judd" not in record:
         skipped["AUC_Judd_all_pixels_fixated"] += 1
-    record["AUC_Borji"] = M.auc_borji(p, pts, shape, cfg.auc_borji_splits, cfg.seed)
-    neg_idx = pool.indices(name, shape)
-    if neg_idx.size == 0:
+    if exact:
+        assert counts is not None
+        n_neg = int(counts.sum())
+    else:
+        neg_idx = pool.indices(name, shape)
+        n_neg = int(neg_idx.size)
+        if n_neg:
+            flat = p.ravel()
+            pos_idx = np.unique(M.fixation_indices(pts, shape))
+            record["sAUC"] = M.shuffled_auc_from_values(
+                flat[pos_idx], flat[neg_idx], source="other videos", variant="sampled",
+                n_splits=cfg.sauc_splits, seed=cfg.seed).value
+    if n_neg == 0:
         skipped["sAUC_no_negatives"] += 1
         return record
-    flat = p.ravel()
-    result = M.shuffled_auc_from_values(flat[pos_idx], flat[neg_idx], source="other videos",
-                                        variant=cfg.sauc_variant, n_splits=cfg.sauc_splits,
-                                        seed=cfg.seed)
-    record["sAUC"] = result.value
-    record["sAUC_negatives"] = result.n_negatives
-    n_negatives.append(result.n_negatives)
+    record["sAUC_negatives"] = n_neg
+    n_negatives.append(n_neg)
     return record

@@ -67,8 +67,15 @@ def resize_bilinear(array: FloatArray, shape: tuple[int, int]) -> FloatArray:
         return array
     r0, r1, wr = _linear_weights(h, H)
     c0, c1, wc = _linear_weights(w, W)
-    rows = array[r0] * (1.0 - wr)[:, None] + array[r1] * wr[:, None]
-    out: FloatArray = rows[:, c0] * (1.0 - wc)[None, :] + rows[:, c1] * wc[None, :]
+    # Columns first on the h source rows, then rows: the second gather copies whole rows.
+    cols = np.take(array, c0, axis=1)
+    cols *= 1.0 - wc
+    cols += np.take(array, c1, axis=1) * wc
+    out: FloatArray = np.take(cols, r0, axis=0)
+    out *= (1.0 - wr)[:, None]
+    upper = np.take(cols, r1, axis=0)
+    upper *= wr[:, None]
+    out += upper
     return out
 
 
@@ -222,14 +229,15 @@ def _f_beta(p: FloatArray, ps: _Stats, q: FloatArray, qs: _Stats, beta_squared: 
     return FScore(precision, recall, f)
 
 
-def _prepare(pred: NDArray[np.generic], gt: NDArray[np.generic], need_mass: bool = False
-             ) -> tuple[FloatArray, _Stats, FloatArray, _Stats, FloatArray, FloatArray]:
+def _prepare(pred: NDArray[np.generic], gt: NDArray[np.generic], need_mass: bool = False,
+             validate: bool = True) -> tuple[FloatArray, _Stats, FloatArray, _Stats, FloatArray, FloatArray]:
     """Validated P (resized) and Q, their statistics, and two scratch maps."""
-    q = check_map(gt, "ground truth")
+    q = check_map(gt, "ground truth") if validate else np.asarray(gt, dtype=np.float64)
     qs = _Stats.of(q)
     if need_mass and qs.total <= 0.0:
         raise ValueError("ground-truth map sums to zero (no attention recorded)")
-    p = resize_to_gt(pred, (q.shape[0], q.shape[1]))
+    p = (resize_to_gt(pred, (q.shape[0], q.shape[1])) if validate
+         else np.asarray(pred, dtype=np.float64))
     return p, _Stats.of(p), q, qs, np.empty_like(q), np.empty_like(q)
 
 
@@ -258,10 +266,11 @@ def f_beta(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: flo
 
 
 def map_metrics(pred: NDArray[np.generic], gt: NDArray[np.generic], beta_squared: float = 1.0,
-                gt_threshold: float | None = None) -> dict[str, float]:
+                gt_threshold: float | None = None, validate: bool = True) -> dict[str, float]:
     """CC, KLD, SIM and F-beta with one validation, one resize and shared reductions; keys as
-    in the JSON output. The ground truth must have positive mass."""
-    args = _prepare(pred, gt, need_mass=True)
+    in the JSON output. The ground truth must have positive mass. ``validate=False`` is for
+    callers that already passed both maps through :func:`check_map` and resized P to Q."""
+    args = _prepare(pred, gt, need_mass=True, validate=validate)
     p, ps, q, qs = args[:4]
     return {
         "CC": _cc(*args),
@@ -301,28 +310,118 @@ def _positive_values(p: FloatArray, fixations: NDArray[np.generic]) -> tuple[Flo
     return p.ravel()[idx], idx
 
 
+def _pixel_wins(flat: FloatArray, pos_idx: IntArray) -> FloatArray:
+    """Per pixel ``[N]``: positives above its value plus half the positives tied with it."""
+    s = np.sort(flat[pos_idx])
+    lo = np.searchsorted(s, flat, side="left")
+    hi = np.searchsorted(s, flat, side="right")
+    out: FloatArray = np.subtract(float(pos_idx.size), 0.5 * (lo + hi), dtype=np.float64)
+    return out
+
+
+def _judd(wins: FloatArray, pos_idx: IntArray) -> float:
+    # Positives against every pixel, minus the positives against themselves: among K distinct
+    # pixels the pairs contribute exactly K^2 / 2 (each unordered pair 1, each diagonal 1/2).
+    K, N = pos_idx.size, wins.size
+    if K == N:
+        raise ValueError("every pixel is fixated: AUC-Judd has no negatives")
+    return (float(wins.sum()) - 0.5 * K * K) / (K * (N - K))
+
+
+def _borji(flat: FloatArray, pos_idx: IntArray, n_splits: int, seed: int) -> float:
+    K = pos_idx.size
+    draws = np.random.default_rng(seed).integers(0, flat.size, size=(n_splits, K))
+    return float(_u_statistic(flat[pos_idx], flat[draws]).mean()) / (K * K)
+
+
+def _nss(p: FloatArray, fix_idx: IntArray) -> float:
+    if p.max() == p.min():
+        return 0.0
+    p = p / p.max()  # NSS is scale-free; this keeps the variance of tiny maps from underflowing
+    return float(((p.ravel()[fix_idx] - p.mean()) / p.std()).mean())
+
+
+def _ig(p: FloatArray, baseline: FloatArray, fix_idx: IntArray) -> float:
+    P = _as_distribution(p).ravel()[fix_idx]
+    B = _as_distribution(baseline).ravel()[fix_idx]
+    return float(np.mean(np.log2(EPS + P) - np.log2(EPS + B)))
+
+
+def _fixations(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+               shape: tuple[int, int]) -> tuple[FloatArray, IntArray]:
+    p = resize_to_gt(pred, shape)
+    idx = fixation_indices(fixations, shape)
+    if idx.size == 0:
+        raise ValueError("no fixations")
+    return p, idx
+
+
 def auc_judd(pred: NDArray[np.generic], fixations: NDArray[np.generic],
              shape: tuple[int, int]) -> float:
     """AUC of the distinct fixated pixels against all other pixels, exact, ties one half."""
-    p = resize_to_gt(pred, shape)
-    pos, idx = _positive_values(p, fixations)
-    if idx.size == p.size:
-        raise ValueError("every pixel is fixated: AUC-Judd has no negatives")
-    mask = np.ones(p.size, dtype=bool)
-    mask[idx] = False
-    return roc_auc(pos, p.ravel()[mask])
+    p, idx = _fixations(pred, fixations, shape)
+    pos_idx = np.unique(idx)
+    return _judd(_pixel_wins(p.ravel(), pos_idx), pos_idx)
 
 
 def auc_borji(pred: NDArray[np.generic], fixations: NDArray[np.generic], shape: tuple[int, int],
               n_splits: int = 100, seed: int = 0) -> float:
     """Mean over ``n_splits`` of the exact AUC of the distinct fixated pixels against as many
     pixels drawn uniformly with replacement (MIT's ``AUC_Borji``), seeded."""
-    p = resize_to_gt(pred, shape)
-    pos, _ = _positive_values(p, fixations)
-    rng = np.random.default_rng(seed)
-    draws = rng.integers(0, p.size, size=(n_splits, pos.size))
-    u = _u_statistic(pos, p.ravel()[draws])
-    return float(u.mean()) / (pos.size * pos.size)
+    p, idx = _fixations(pred, fixations, shape)
+    return _borji(p.ravel(), np.unique(idx), n_splits, seed)
+
+
+def nss(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+        shape: tuple[int, int]) -> float:
+    """Mean of the z-scored P (population std) at every fixation, duplicates counted;
+    0 for a constant map."""
+    return _nss(*_fixations(pred, fixations, shape))
+
+
+def information_gain(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+                     baseline: NDArray[np.generic], shape: tuple[int, int]) -> float:
+    """Bits per fixation P explains beyond ``baseline`` B (both resized, summing to 1):
+    ``mean_i log2(eps + P(f_i)) - log2(eps + B(f_i))``, every fixation counted."""
+    p, idx = _fixations(pred, fixations, shape)
+    b = resize_bilinear(check_map(baseline, "baseline map"), shape)
+    return _ig(p, b, idx)
+
+
+def fixation_metrics(pred: NDArray[np.generic], fixations: NDArray[np.generic],
+                     shape: tuple[int, int], baseline: NDArray[np.generic] | None = None,
+                     n_splits: int = 100, seed: int = 0,
+                     negative_counts: NDArray[np.generic] | None = None,
+                     validate: bool = True) -> dict[str, float]:
+    """NSS, AUC_Judd, AUC_Borji, IG (with a ``baseline``) and exact sAUC (with
+    ``negative_counts``, the number of negative fixations on each pixel ``[H, W]``) with one
+    validation and one ranking of every pixel against the positives. AUC_Judd is absent when
+    every pixel is fixated, sAUC when the counts are all zero. ``validate=False``: P and the
+    baseline were checked and resized to ``shape`` by the caller."""
+    if validate:
+        p, idx = _fixations(pred, fixations, shape)
+        if baseline is not None:
+            baseline = resize_bilinear(check_map(baseline, "baseline map"), shape)
+    else:
+        p, idx = np.asarray(pred, dtype=np.float64), fixation_indices(fixations, shape)
+        if idx.size == 0:
+            raise ValueError("no fixations")
+    flat, pos_idx = p.ravel(), np.unique(idx)
+    out = {"NSS": _nss(p, idx), "AUC_Borji": _borji(flat, pos_idx, n_splits, seed)}
+    wins = _pixel_wins(flat, pos_idx)
+    if pos_idx.size < flat.size:
+        out["AUC_Judd"] = _judd(wins, pos_idx)
+    if baseline is not None:
+        out["IG"] = _ig(p, np.asarray(baseline, dtype=np.float64), idx)
+    if negative_counts is not None:
+        counts = np.asarray(negative_counts, dtype=np.float64).ravel()
+        if counts.size != flat.size:
+            raise ValueError(f"negative counts have {counts.size} pixels, the frame {flat.size}")
+        total = float(counts.sum())
+        if total > 0.0:
+            # Each negative on pixel j scores wins[j]: the exact s-AUC as a weighted Judd sum.
+            out["sAUC"] = float(np.einsum("i,i->", counts, wins)) / (pos_idx.size * total)
+    return out
 
 
 @dataclass(frozen=True)
@@ -373,32 +472,3 @@ def shuffled_auc_from_values(pos: FloatArray, neg: FloatArray, source: str = "gi
     draws = np.stack([rng.choice(neg.size, size=k, replace=False) for _ in range(n_splits)])
     value = float(_u_statistic(pos, neg[draws]).mean()) / (pos.size * k)
     return ShuffledAUC(value, pos.size, neg.size, source, "sampled", n_splits, seed)
-
-
-# --------------------------------------------------------------------------- pointwise
-
-
-def nss(pred: NDArray[np.generic], fixations: NDArray[np.generic],
-        shape: tuple[int, int]) -> float:
-    """Mean of the z-scored P (population std) at every fixation, duplicates counted;
-    0 for a constant map."""
-    p = resize_to_gt(pred, shape)
-    idx = fixation_indices(fixations, shape)
-    if idx.size == 0:
-        raise ValueError("no fixations")
-    if p.max() == p.min():
-        return 0.0
-    p = p / p.max()  # NSS is scale-free; this keeps the variance of tiny maps from underflowing
-    return float(((p.ravel()[idx] - p.mean()) / p.std()).mean())
-
-
-def information_gain(pred: NDArray[np.generic], fixations: NDArray[np.generic],
-                     baseline: NDArray[np.generic], shape: tuple[int, int]) -> float:
-    """Bits per fixation P explains beyond ``baseline`` B (both resized, summing to 1):
-    ``mean_i log2(eps + P(f_i)) - log2(eps + B(f_i))``, every fixation counted."""
-    p = _as_distribution(resize_to_gt(pred, shape))
-    b = _as_distribution(resize_bilinear(check_map(baseline, "baseline map"), shape))
-    idx = fixation_indices(fixations, shape)
-    if idx.size == 0:
-        raise ValueError("no fixations")
-    return float(np.mean(np.log2(EPS + p.ravel()[idx]) - np.log2(EPS + b.ravel()[idx])))
