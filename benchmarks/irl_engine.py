@@ -11,7 +11,10 @@ reward gradient of a loss on the predicted fixation map (expected stays):
   ``expected - expert`` that training with map-only demonstrations uses.
 
 Each configuration runs in its own subprocess so that its peak resident memory
-(``ru_maxrss``, minus the idle process after imports) is its own. Prints markdown tables.
+(``ru_maxrss``, minus the idle process after imports) is its own. Times are medians of
+wall time and of process CPU time (``time.process_time``); on a shared, oversubscribed
+machine run ``--threads 1`` and read the CPU column: with one thread it is the compute
+time the step needs, free of waiting for a core. Prints a markdown table.
 
     python benchmarks/irl_engine.py            # full table (a few minutes)
     python benchmarks/irl_engine.py --quick    # only the 12x15, H=30 target row
@@ -72,12 +75,13 @@ def run_one(method: str, rows: int, cols: int, horizon: int, repeats: int, threa
         assert reward.grad is not None and bool(torch.isfinite(reward.grad).all())
 
     step()
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         step()
         times.append(time.perf_counter() - t0)
-    return {"ms": 1e3 * statistics.median(times), "peak_mb": _rss_mb() - idle}
+        cpu.append(time.process_time() - c0)
+    return {"ms": 1e3 * statistics.median(times), "cpu_ms": 1e3 * statistics.median(cpu), "peak_mb": _rss_mb() - idle}
 
 
 def _spawn(method: str, rows: int, cols: int, horizon: int, repeats: int, threads: int) -> dict[str, float]:
@@ -99,7 +103,8 @@ def main() -> None:
         return
 
     configs = [(12, 15, 30)] if args.quick else [(r, c, h) for r, c in GRIDS for h in HORIZONS]
-    print(f"B = {BATCH} reward maps, float32, discount 0.98, {args.threads} threads; median ms of forward + backward")
+    print(f"B = {BATCH} reward maps, float32, discount 0.98, {args.threads} thread(s); "
+          "median of forward + backward, CPU ms (wall ms)")
     print()
     print("| grid | cells S | H | S*H | autograd ms | fused ms | maxent ms | fused us/(S*H) | maxent us/(S*H) "
           "| autograd MB | fused MB | maxent MB |")
@@ -125,12 +130,16 @@ def _row(rows: int, cols: int, horizon: int, res: dict[str, dict[str, float] | N
         r = res[method]
         return "—" if r is None else format(r[key], fmt)
 
+    def timing(method: str) -> str:
+        r = res[method]
+        return "—" if r is None else f"{r['cpu_ms']:.1f} ({r['ms']:.1f})"
+
     def per_unit(method: str) -> str:
         r = res[method]
-        return "—" if r is None else f"{1e3 * r['ms'] / work:.2f}"
+        return "—" if r is None else f"{1e3 * r['cpu_ms'] / work:.2f}"
 
-    return (f"| {rows}x{cols} | {rows * cols} | {horizon} | {work} | {cell('autograd', 'ms', '.1f')} | "
-            f"{cell('fused', 'ms', '.1f')} | {cell('maxent', 'ms', '.1f')} | {per_unit('fused')} | "
+    return (f"| {rows}x{cols} | {rows * cols} | {horizon} | {work} | {timing('autograd')} | "
+            f"{timing('fused')} | {timing('maxent')} | {per_unit('fused')} | "
             f"{per_unit('maxent')} | {cell('autograd', 'peak_mb', '.0f')} | {cell('fused', 'peak_mb', '.0f')} | "
             f"{cell('maxent', 'peak_mb', '.0f')} |")
 
