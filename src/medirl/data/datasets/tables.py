@@ -31,7 +31,7 @@ def read_table(
     try:
         frame = pd.read_csv(
             path, sep=sep, dtype={c: str for c in text_columns}, keep_default_na=False,
-            na_values=[""], skipinitialspace=True, float_precision="round_trip",
+            na_values=[""], skipinitialspace=True,
         )
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise format_error(path, "a well-formed CSV table", f"a parse error ({exc})") from None
