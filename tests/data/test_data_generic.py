@@ -154,3 +154,24 @@ def test_binary_map_points_are_pixel_centres(bits: list[bool]) -> None:
     pts = points_from_binary_map(binary)
     assert len(pts) == int(binary.sum())
     assert all(binary[int(y - 0.5), int(x - 0.5)] == 1 for x, y in pts)
+
+
+def test_datasets_pickle_for_worker_processes(generic_root: Path) -> None:
+    import pickle
+
+    from medirl.data.datasets.base import VideoFileReader
+
+    ds = open_dataset("generic", generic_root)
+    ds.video("alpha")
+    copy = pickle.loads(pickle.dumps(ds))
+    assert copy.video_names() == ds.video_names() and copy.splits == ds.splits
+    assert decode_frame(copy.video("beta").frame(5).image) == 5
+    assert copy.report.counts() == ds.report.counts()
+    reader = VideoFileReader(generic_root / "videos" / "beta.mp4")
+    reader.read_rgb(3)
+    clone = pickle.loads(pickle.dumps(reader))
+    assert decode_frame(clone.read_rgb(4)) == 4 and len(clone) == 8
+    # a worker's report merges back
+    copy.report.exclude("example_reason", "beta:1")
+    ds.report.merge(copy.report)
+    assert ds.report.counts()["example_reason"] == 1

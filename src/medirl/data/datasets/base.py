@@ -73,6 +73,27 @@ class LoadReport:
             if text not in self.notes:
                 self.notes.append(text)
 
+    def __getstate__(self) -> dict[str, Any]:
+        # picklable for worker processes (each worker then counts into its own copy)
+        state = self.__dict__.copy()
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
+    def merge(self, other: LoadReport) -> None:
+        """Add another report's items (e.g. one returned by a worker process)."""
+        with self._lock:
+            for reason, items in other.excluded.items():
+                self.excluded.setdefault(reason, set()).update(items)
+            for kind, where in other._corrected.items():
+                self._corrected.setdefault(kind, {}).update(where)
+            for text in other.notes:
+                if text not in self.notes:
+                    self.notes.append(text)
+
     def counts(self) -> dict[str, int]:
         """Number of excluded items per reason, sorted by reason."""
         return {reason: len(items) for reason, items in sorted(self.excluded.items())}
@@ -159,6 +180,17 @@ class VideoFileReader:
         frame = self.read_bgr(index)
         gray = frame.astype(np.float32).mean(axis=2) if frame.ndim == 3 else frame.astype(np.float32)
         return np.asarray(gray, dtype=np.float32)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the open capture and the lock stay in this process; a copy reopens on first read
+        state = self.__dict__.copy()
+        state["_cap"], state["_next"] = None, 0
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
 
     def close(self) -> None:
         with self._lock:
