@@ -33,10 +33,16 @@ class SyntheticConfig(StrictModel):
     fov_deg: float = Field(50.0, gt=10, lt=150, description="horizontal field of view, degrees")
     camera_height_m: float = Field(1.4, gt=0.5, le=4.0, description="camera height above the road, metres")
     horizon: tuple[float, float] = Field(
-        (0.38, 0.46), description="range of the horizon row as a fraction of the height"
+        (0.36, 0.48), description="range of the horizon row as a fraction of the height (camera pitch)"
+    )
+    camera_pan: float = Field(
+        0.06, ge=0, le=0.2,
+        description="range (+-) of the per-video horizontal vanishing-point offset as a fraction of the width "
+        "(a dash-cam not mounted straight)",
     )
     vp_drift_px: float = Field(
-        4.0, ge=0, description="amplitude of the slow horizontal vanishing-point drift at 256 px width"
+        8.0, ge=0, le=40, description="amplitude of the slow horizontal vanishing-point drift (road curvature), "
+        "pixels at 256 px width"
     )
     lead_prob: float = Field(
         0.85, ge=0, le=1, description="probability of a lead vehicle in lane-keeping videos (always in braking)"

@@ -29,11 +29,11 @@ import numpy as np
 
 #: Base weight of each target category (relative, per candidate).
 WEIGHTS: dict[str, float] = {
-    "vanishing_point": 3.0,
+    "vanishing_point": 2.5,
     "road_ahead": 1.0,
     "lead": 2.5,
     "brake_light": 2.5,
-    "vehicle": 0.6,
+    "vehicle": 0.8,
     "traffic_light": 2.0,
     "target_lane": 4.0,
     "target_vehicle": 2.0,

@@ -28,7 +28,6 @@ Z_VEHICLE_MIN_M = 3.0
 Z_VEHICLE_MAX_M = 180.0
 NIGHT_GAIN = 0.3
 _SHIFT = 4  # sub-pixel bits for cv2 polygons
-_MARGIN = 48  # extra background columns either side, for the yaw shift
 
 
 @dataclass
@@ -41,13 +40,16 @@ class Style:
     shoulder: tuple[int, int, int]
     glow: np.ndarray | None  # [H, W, 1] float32 additive headlight light at night
     streaks: int  # rain streaks per frame
+    margin: int  # extra background columns either side, for vanishing-point shifts
     noise_std: float  # sensor noise, grey levels
 
 
 def make_style(scene: Scene, rng: np.random.Generator, rain_streaks: int, noise_std: float) -> Style:
     """Draw the static background (sky, skyline, ground) and pick colours for ``scene``."""
     cam = scene.camera
-    h, w = cam.height, cam.width + 2 * _MARGIN
+    # Pan, drift and yaw move the vanishing point by at most pan + 0.06 W + drift.
+    margin = int(np.ceil(0.3 * cam.width)) + 8
+    h, w = cam.height, cam.width + 2 * margin
     hy = int(round(cam.horizon_y))
     rain = scene.weather == "rain"
     sky_top, sky_low = ((100, 150, 215), (185, 205, 230)) if not rain else ((120, 125, 132), (170, 173, 178))
@@ -86,7 +88,7 @@ def make_style(scene: Scene, rng: np.random.Generator, rain_streaks: int, noise_
     streaks = int(round(rain_streaks * (cam.width * cam.height) / (144 * 256))) if rain else 0
     shoulder = (150, 150, 145) if scene.kind == "urban" else (88, 110, 62)
     noise = noise_std * (2.0 if scene.time_of_day == "night" else 1.0)
-    return Style(img, road, marking, shoulder, glow, streaks, noise)
+    return Style(img, road, marking, shoulder, glow, streaks, margin, noise)
 
 
 def line_segment(x_m: float, scene: Scene, k: int) -> list[list[float]]:
@@ -186,7 +188,8 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
     vp = float(scene.vp_x[k])
     ex = float(scene.ego_x[k])
     off = int(round(vp - w / 2))
-    img = style.background[:, _MARGIN - off:_MARGIN - off + w].copy()
+    off = int(np.clip(off, -style.margin, style.margin))
+    img = style.background[:, style.margin - off:style.margin - off + w].copy()
     ids = np.full((h, w), -1, np.int32)
     z_near = cam.z_bottom * 0.5
     z_n = np.array([z_near])

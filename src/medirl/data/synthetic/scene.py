@@ -362,7 +362,8 @@ def build_scene(name: str, task: str, rng: np.random.Generator, cfg: SyntheticCo
     drift = cfg.vp_drift_px * scale * np.sin(2 * math.pi * t / period + phase)
     lat_vel = np.gradient(ego_x, 1.0 / fps) if n_frames > 1 else np.zeros(n_frames)
     yaw_px = np.clip(-focal * lat_vel / np.maximum(v[0], 3.0), -0.06 * cfg.width, 0.06 * cfg.width)
-    vp_x = cfg.width / 2.0 + drift + yaw_px
+    pan = float(rng.uniform(-cfg.camera_pan, cfg.camera_pan)) * cfg.width
+    vp_x = np.clip(cfg.width / 2.0 + pan + drift + yaw_px, 0.05 * cfg.width, 0.95 * cfg.width)
 
     return Scene(
         name=name, task=task, fps=fps, camera=camera, n_lanes=n_lanes, lane_width_m=lw,
