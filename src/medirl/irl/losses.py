@@ -20,6 +20,7 @@ from torch import Tensor
 from medirl.irl.mdp import GridMDP
 from medirl.irl.soft_vi import (
     _action_major_index,
+    _batched_start,
     _check_discount,
     _check_horizon,
     _check_reward,
@@ -150,15 +151,11 @@ def maxent_gradient(
     _check_discount(discount)
     if expert.shape != reward.shape:
         raise ValueError(f"expert {list(expert.shape)} must have the reward's shape {list(reward.shape)}")
-    batch = reward.shape[0]
-    if start.dim() == 1:
-        start = start.unsqueeze(0)
-    if start.dim() != 2 or start.shape[1] != mdp.num_states or start.shape[0] not in (1, batch):
-        raise ValueError(f"start must be [{batch}, {mdp.num_states}] or [{mdp.num_states}], got {list(start.shape)}")
+    start = _batched_start(mdp, start, reward.shape[0], reward.dtype)
     nxt = _action_major_index(mdp, reward.device)
     with torch.no_grad():
         log_pi, _ = _soft_vi_forward(_reward_internal(reward.detach()), nxt, mdp.num_actions, horizon, float(discount))
-        start_i = start.detach().to(reward.dtype).expand(batch, -1).t().contiguous()
+        start_i = start.detach().t().contiguous()
         state_reward = reward.dim() == 2
         visits, stays, sa_counts = _visitation_forward(log_pi, start_i, nxt, want_sa=not state_reward)
         if state_reward:

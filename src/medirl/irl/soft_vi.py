@@ -78,6 +78,17 @@ def _check_discount(discount: float) -> None:
         raise ValueError(f"discount must be in [0, 1], got {discount}")
 
 
+def _batched_start(mdp: GridMDP, start: Tensor, batch: int, dtype: torch.dtype) -> Tensor:
+    """``start`` ``[S]``, ``[1, S]`` or ``[B, S]`` as a ``[B, S]`` tensor of ``dtype`` (validated)."""
+    if start.dim() == 1:
+        start = start.unsqueeze(0)
+    if start.dim() != 2 or start.shape[1] != mdp.num_states or start.shape[0] not in (1, batch):
+        raise ValueError(f"start must be [{batch}, {mdp.num_states}] or [{mdp.num_states}], got {list(start.shape)}")
+    if bool((start < 0).any()):
+        raise ValueError("start distribution has negative entries")
+    return start.to(dtype).expand(batch, -1)
+
+
 def _reward_sa(reward: Tensor) -> Tensor:
     """``[B, S, A]`` or a broadcastable ``[B, S, 1]`` view for a state reward."""
     return reward.unsqueeze(-1) if reward.dim() == 2 else reward
@@ -404,13 +415,7 @@ def state_visitation(
     _check_horizon(horizon)
     if horizon > full_horizon:
         raise ValueError(f"horizon {horizon} exceeds the policy's {full_horizon} steps")
-    if start.dim() == 1:
-        start = start.unsqueeze(0).expand(batch, -1)
-    if start.dim() != 2 or start.shape[1] != mdp.num_states or start.shape[0] not in (1, batch):
-        raise ValueError(f"start must be [{batch}, {mdp.num_states}] or [{mdp.num_states}], got {list(start.shape)}")
-    start = start.to(log_policy.dtype).expand(batch, -1)
-    if bool((start < 0).any()):
-        raise ValueError("start distribution has negative entries")
+    start = _batched_start(mdp, start, batch, log_policy.dtype)
     if horizon < full_horizon:
         log_policy = log_policy[:, :horizon]
     if implementation == "autograd":
