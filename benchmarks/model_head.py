@@ -1,7 +1,7 @@
 """Benchmark of the MEDIRL head: state update + reward net + soft value iteration + attention map.
 
 Run: ``python benchmarks/model_head.py`` (``--repeats N``, ``--threads 1 2``). Prints a
-markdown table of median milliseconds per frame, batched (many frames in one call, as
+markdown table of median milliseconds per frame (wall and process CPU), batched (many frames in one call, as
 in evaluation or training) and per frame (B = 1, as in streaming prediction), for grid
 sizes 12x15 and 24x30 and K fixations per frame (the predictor runs the head once per
 fixation), plus the full-frame map post-processing. Target: <= 5 ms per frame at 12x15.
@@ -32,15 +32,21 @@ GROUPS = {"X": slice(0, 32), "Y": slice(32, 40), "Z": slice(40, 48), "G": slice(
 CHANNELS = 53
 
 
-def median_ms(fn: Callable[[], object], repeats: int, warmup: int = 3) -> float:
+def median_ms(fn: Callable[[], object], repeats: int, warmup: int = 3) -> tuple[float, float]:
+    """Median wall and process-CPU milliseconds of ``fn()``.
+
+    On a shared machine the wall time includes waiting for a core; the CPU time of a
+    single-threaded run is what the work costs on a core of its own.
+    """
     for _ in range(warmup):
         fn()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        tic = time.perf_counter()
+        tic, ctic = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - tic)
-    return 1e3 * statistics.median(times)
+        wall.append(time.perf_counter() - tic)
+        cpu.append(time.process_time() - ctic)
+    return 1e3 * statistics.median(wall), 1e3 * statistics.median(cpu)
 
 
 def head_step(model: MedirlModel, O: torch.Tensor, H: torch.Tensor, cells: torch.Tensor,
@@ -51,7 +57,7 @@ def head_step(model: MedirlModel, O: torch.Tensor, H: torch.Tensor, cells: torch
     return model.attention(model.policy(model.reward(O, task, speed), grid), start, grid)
 
 
-def bench_head(grid: tuple[int, int], batch: int, repeats: int) -> float:
+def bench_head(grid: tuple[int, int], batch: int, repeats: int) -> tuple[float, float]:
     torch.manual_seed(0)
     model = MedirlModel(ModelConfig(), CHANNELS, GROUPS, grid=grid, irl=IRLConfig()).eval()
     g = torch.Generator().manual_seed(1)
@@ -63,11 +69,11 @@ def bench_head(grid: tuple[int, int], batch: int, repeats: int) -> float:
     task = torch.randint(0, 3, (batch,), generator=g)
     speed = torch.full((batch,), 40.0)
     with torch.inference_mode():
-        ms = median_ms(lambda: head_step(model, O, H, cells, task, speed, start), repeats)
-    return ms / batch
+        wall, cpu = median_ms(lambda: head_step(model, O, H, cells, task, speed, start), repeats)
+    return wall / batch, cpu / batch
 
 
-def bench_predictor(grid: tuple[int, int], fixations: int, frames: int) -> float:
+def bench_predictor(grid: tuple[int, int], fixations: int, frames: int) -> tuple[float, float]:
     """Median per-frame ms of the streaming Predictor (grid maps + 1280x720 frame maps), K fixations."""
     torch.manual_seed(0)
     model = MedirlModel(ModelConfig(), CHANNELS, GROUPS, grid=grid, irl=IRLConfig()).eval()
@@ -78,12 +84,13 @@ def bench_predictor(grid: tuple[int, int], fixations: int, frames: int) -> float
     pred = Predictor(model, PredictConfig(fixations_per_frame=fixations))
     list(pred.predict_video(iter(stacks[:3]), (720, 1280)))  # warm-up (imports, allocator)
     stream = pred.predict_video(iter(stacks), (720, 1280))
-    times = []
+    wall, cpu = [], []
     for _ in range(frames):
-        tic = time.perf_counter()
+        tic, ctic = time.perf_counter(), time.process_time()
         next(stream)
-        times.append(time.perf_counter() - tic)
-    return 1e3 * statistics.median(times)
+        wall.append(time.perf_counter() - tic)
+        cpu.append(time.process_time() - ctic)
+    return 1e3 * statistics.median(wall), 1e3 * statistics.median(cpu)
 
 
 def main() -> None:
@@ -95,19 +102,24 @@ def main() -> None:
     for threads in args.threads:
         torch.set_num_threads(threads)
         for grid in [(12, 15), (24, 30)]:
-            per_frame = bench_head(grid, 1, args.repeats)
-            batched = bench_head(grid, 32, max(5, args.repeats // 5))
-            rows.append((threads, f"{grid[0]}x{grid[1]}", "head, 1 fixation", f"{per_frame:.2f}", f"{batched:.2f}"))
+            one = bench_head(grid, 1, args.repeats)
+            many = bench_head(grid, 32, max(5, args.repeats // 5))
+            rows.append((threads, f"{grid[0]}x{grid[1]}", "head, 1 fixation", *_fmt(one), *_fmt(many)))
         for k in (1, 3, 5):
             ms = bench_predictor((12, 15), k, max(10, args.repeats // 2))
-            rows.append((threads, "12x15", f"Predictor, K={k}, 1280x720 maps", f"{ms:.2f}", "-"))
+            rows.append((threads, "12x15", f"Predictor, K={k}, 1280x720 maps", *_fmt(ms), "-", "-"))
     fm = median_ms(lambda: frame_map(np.random.default_rng(0).random((12, 15), dtype=np.float32), (720, 1280), 85.3),
                    args.repeats)
-    print("| threads | grid | what | ms/frame, per frame (B=1) | ms/frame, batched (B=32) |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| threads | grid | what | B=1 wall | B=1 CPU | B=32 wall | B=32 CPU |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         print("| " + " | ".join(str(x) for x in r) + " |")
-    print(f"\nframe_map alone (12x15 -> 1280x720, sigma 85 px): {fm:.2f} ms; horizon 30, discount 0.98, C = {CHANNELS}.")
+    print(f"\nms per frame (medians). frame_map alone (12x15 -> 1280x720, sigma 85 px): {fm[0]:.2f} ms wall, "
+          f"{fm[1]:.2f} ms CPU; horizon 30, discount 0.98, C = {CHANNELS}.")
+
+
+def _fmt(pair: tuple[float, float]) -> tuple[str, str]:
+    return f"{pair[0]:.2f}", f"{pair[1]:.2f}"
 
 
 if __name__ == "__main__":
