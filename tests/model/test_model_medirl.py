@@ -86,3 +86,14 @@ def test_attention_falls_back_to_visits_when_the_policy_never_stays(model_factor
     att = model.attention(model.policy(R), torch.tensor([0]))
     assert att.sum().item() == pytest.approx(1.0, abs=1e-5) and torch.isfinite(att).all()
     assert att[0, 0, 0] > 0
+
+
+def test_from_root_config_takes_model_irl_and_grid() -> None:
+    from medirl.config.root import load_config
+
+    cfg = load_config(overrides=["irl.horizon=7", "perception.grid_rows=5", "perception.grid_cols=9",
+                                 "model.conv_channels=[8,8,4,4]", "model.use_speed=false"])
+    model = MedirlModel.from_config(cfg, 4, {"X": slice(0, 4)})
+    assert model.grid == (5, 9) and model.horizon == 7 and model.discount == 0.98
+    assert [c.out_channels for c in model.reward_net.convs] == [8, 8, 4, 4] and model.reward_net.speed_fc is None
+    assert model.policy(torch.zeros(2, 45, 7)).shape == (2, 7, 45, 7)

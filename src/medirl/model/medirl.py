@@ -11,7 +11,7 @@ training loop (and DistributedDataParallel) calls ``model(O, task, speed)`` and 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import torch
 from torch import nn
@@ -28,6 +28,9 @@ from medirl.irl.config import IRLConfig
 from medirl.model.config import ModelConfig
 from medirl.model.reward_net import RewardNet
 from medirl.perception.features import group_mask
+
+if TYPE_CHECKING:
+    from medirl.config.root import MedirlConfig
 
 N_TASKS = 3  # len(medirl.data.types.TASKS)
 N_ACTIONS = 7  # GridMDP's action set
@@ -73,6 +76,12 @@ class MedirlModel(nn.Module):
             kernel_size=config.kernel_size,
         )
         self._mdps: dict[tuple[int, int], GridMDP] = {}
+
+    @classmethod
+    def from_config(cls, config: MedirlConfig, feature_channels: int, groups: Mapping[str, slice]) -> MedirlModel:
+        """The model of a root config: its ``model`` and ``irl`` sections and the perception grid."""
+        grid = (config.perception.grid_rows, config.perception.grid_cols)
+        return cls(config.model, feature_channels, groups, grid=grid, irl=config.irl)
 
     @property
     def horizon(self) -> int:
