@@ -23,4 +23,5 @@ COMMANDS: dict[str, str | dict[str, str]] = {
         "show": "medirl.cli.perception_show:show",
     },
     "predict": "medirl.cli.predict:predict",
+    "train": "medirl.cli.train:train",
 }

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from typing import Literal
+
+from pydantic import Field, field_validator
 
 from medirl.config.base import StrictModel
+
+LossName = Literal["nll", "visitation"]
+MetricName = Literal["CC", "KLD", "sAUC", "NSS", "loss"]
+
+
+def _both_losses() -> list[LossName]:
+    return ["nll", "visitation"]
 
 
 class ScheduleConfig(StrictModel):
@@ -28,3 +37,47 @@ class TrainConfig(StrictModel):
     weight_decay: float = Field(0.0, ge=0.0)
     schedule: ScheduleConfig = Field(default_factory=ScheduleConfig)
     early_stopping_patience: int | None = Field(None, ge=1, description="stop after this many epochs without validation improvement")
+
+    sampling: Literal["important", "all"] = Field(
+        "important",
+        description="sequences of maps.sequence_length consecutive important frames (KL rule), or windows over all "
+        "frames (short synthetic videos, one-frame videos)",
+    )
+    losses: list[LossName] = Field(
+        default_factory=_both_losses, min_length=1,
+        description="nll: trajectory NLL of scanpaths (videos with fixation order); visitation: expected stays matched "
+        "to the frame's grid fixation map (every frame with a map)",
+    )
+    map_loss: Literal["kl", "stays_matching"] = Field(
+        "kl",
+        description="loss of the expected stays against a frame's map: KL(map || stays) through soft VI, or the "
+        "stays-matching MaxEnt surrogate (gradient on the stay reward only; see docs/method.md, Training)",
+    )
+    nll_weight: float = Field(1.0, ge=0.0, description="weight of the trajectory NLL")
+    visitation_weight: float = Field(1.0, ge=0.0, description="weight of the map loss (train.map_loss)")
+    max_fixations_per_frame: int = Field(
+        4, ge=1, description="teacher-forced fixations per observer and frame; later ones are counted and left out"
+    )
+    map_teacher: Literal["top", "sample"] = Field(
+        "top", description="cells fixated in the state of map-only frames: the top cells of the grid map, or seeded draws"
+    )
+    map_teacher_fixations: int = Field(3, ge=1, description="teacher cells per map-only frame")
+    start: Literal["centre", "previous"] = Field(
+        "centre", description="where the eye starts on each frame: the centre, or the previous frame's last fixation"
+    )
+    val_map_size: tuple[int, int] = Field((72, 128), description="(height, width) at which validation maps are compared")
+    val_max_sequences: int | None = Field(None, ge=1, description="validate on at most this many sequences (None: all)")
+    best_metric: MetricName = Field("KLD", description="validation metric that picks best.safetensors (loss: training loss)")
+    max_batches_per_epoch: int | None = Field(None, ge=1, description="cap on batches per epoch (None: every sequence)")
+    device: str = Field("auto", description="auto (cuda:LOCAL_RANK when available, else cpu), cpu, cuda, cuda:N")
+    threads: int | None = Field(None, ge=1, description="torch CPU threads per process (None: cores / processes)")
+    sync_batchnorm: bool = Field(True, description="under DDP, batch-norm statistics over the global batch (as one process)")
+    tensorboard: bool = Field(True, description="write TensorBoard events into RUN/tb")
+    dist_timeout_min: float = Field(120.0, gt=0.0, description="timeout of collective operations (encoding waits at a barrier)")
+
+    @field_validator("val_map_size")
+    @classmethod
+    def _positive_size(cls, value: tuple[int, int]) -> tuple[int, int]:
+        if value[0] < 2 or value[1] < 2:
+            raise ValueError(f"val_map_size must be at least 2x2, got {value}")
+        return value

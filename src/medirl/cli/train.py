@@ -1,0 +1,51 @@
+"""``medirl train``: MEDIRL training from a dataset (or an existing feature cache) in one command."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+import click
+
+from medirl.cli.common import config_options, load_cli_config, user_errors
+
+log = logging.getLogger(__name__)
+
+
+@click.command("train")
+@click.option("--dataset", "dataset_name", required=True,
+              help="Dataset loader name (e.g. synthetic, generic, dreyeve, bdda, dada2000, eyecar, deng2016).")
+@click.option("--root", required=True, type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="The dataset's root folder.")
+@click.option("--out", "out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Run folder: checkpoints (best/last.safetensors), metrics.csv, tb/, config and data reports.")
+@click.option("--cache", "cache", default=None, type=click.Path(file_okay=False, path_type=Path),
+              help="Feature cache (medirl encode) to read; missing videos are encoded into it. Default: OUT/features.")
+@click.option("--resume", is_flag=True, help="Continue the run in OUT from its last finished epoch.")
+@click.option("--no-progress", is_flag=True, help="No progress bars.")
+@config_options
+@user_errors
+def train(dataset_name: str, root: Path, out: Path, cache: Path | None, resume: bool, no_progress: bool,
+          config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
+    """Train MEDIRL on the train split of a dataset, validating every epoch on its val split.
+
+    Without --cache the train and val videos are first encoded with the offline encoder
+    into OUT/features (resumable). Under torchrun --nproc-per-node N the same command
+    trains with DistributedDataParallel (gloo on CPU, NCCL on CUDA); rank 0 writes OUT.
+    """
+    from medirl.data.datasets import open_dataset
+    from medirl.training.trainer import train as run_training
+
+    config = load_cli_config(config_files, overrides)
+    dataset = open_dataset(dataset_name, root, **config.data.options)
+    result = run_training(config, dataset, out, cache=cache, progress=not no_progress, resume=resume)
+    if os.environ.get("RANK", "0") not in ("", "0"):
+        return  # rank 0 reports for everyone
+    if result.history:
+        last = result.history[-1]
+        shown = ", ".join(f"{k}={v:.4f}" for k, v in last.items() if k.startswith(("train_", "val_")))
+        click.echo(f"epoch {int(last['epoch'])}: {shown}")
+    best = f"{result.best} (epoch {result.best_epoch})" if result.best is not None else "none"
+    click.echo(f"trained {result.epochs_run} epochs{' (early stop)' if result.stopped_early else ''}; "
+               f"best: {best}; last: {result.last}")

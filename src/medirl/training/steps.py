@@ -1,0 +1,211 @@
+"""Teacher-forced decision steps of a batch of sequences, and the MaxEnt training loss.
+
+A *step* is one decision of the eye on one frame: the foveated state ``O`` before the
+fixation, the cell the eye is in, and what the human did next (the next fixated cell,
+for the NLL) and/or where the humans looked on that frame (the grid map, for the stays
+matching). For a sequence of frames ``t`` with teacher cells ``c_0 .. c_{K-1}`` per frame:
+
+    O <- L(first frame)                                 (each sequence starts blurred)
+    per frame: s = start cell (centre, or the previous frame's last cell)
+               O <- E(s) H(t) + (1 - E(s)) O
+               for k: step (O, current = s or c_{k-1}, next = c_k);  O <- E(c_k) H(t) + (1 - E(c_k)) O
+
+which is exactly the state the predictor is in when it chooses fixation ``k``
+(:class:`medirl.model.predict.Predictor`), with the human's fixations instead of its own.
+"""
+
+# ruff: noqa: E741  (O is the paper's name for the foveated state)
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from medirl.irl import GridMDP, pad_trajectories, saccade_to_actions, trajectory_nll
+from medirl.irl.mdp import STAY
+from medirl.model.medirl import MedirlModel, normalise_stays, stays_matching_loss
+from medirl.model.state import fovea_masks, update_state
+from medirl.perception.cache import FeatureCache
+from medirl.training.config import TrainConfig
+from medirl.training.data import Sample, TrainingData
+
+_KL_EPS = 1e-12
+
+
+@dataclass
+class Steps:
+    """Decision steps of a batch, flattened: ``N`` states, ``M`` of them with an NLL target, ``V`` with a map."""
+
+    O: torch.Tensor  # [N, C, n, m]
+    task: torch.Tensor  # [N] int64
+    speed: torch.Tensor  # [N] float32 km/h (NaN unknown)
+    start: torch.Tensor  # [N] int64 state index of the eye's cell
+    nll_rows: torch.Tensor  # [M] int64 rows of O with a demonstrated saccade
+    nll_states: torch.Tensor  # [M, T] int64
+    nll_actions: torch.Tensor  # [M, T] int64
+    nll_mask: torch.Tensor  # [M, T] bool
+    map_rows: torch.Tensor  # [V] int64 rows of O whose frame has a map
+    maps: torch.Tensor  # [V, S] float32 sum 1
+    sequences: int
+
+    def to(self, device: torch.device) -> Steps:
+        return Steps(**{k: (v.to(device) if isinstance(v, torch.Tensor) else v) for k, v in self.__dict__.items()})
+
+
+def saccade_trajectory(mdp: GridMDP, here: int, goal: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The saccade from state ``here`` to ``goal`` then one ``stay`` at ``goal``: ``(states [T], actions [T])``."""
+    actions = [*saccade_to_actions(mdp, here, goal), STAY]
+    states = [here]
+    for a in actions[:-1]:
+        states.append(int(mdp.next_state[states[-1], a]))
+    return torch.tensor(states, dtype=torch.long), torch.tensor(actions, dtype=torch.long)
+
+
+class StepBuilder:
+    """Builds :class:`Steps` of samples from the feature cache and the targets (teacher forcing)."""
+
+    def __init__(self, data: TrainingData, cache: FeatureCache, config: TrainConfig, fovea_radius: float,
+                 horizon: int) -> None:
+        self.data, self.cache, self.config = data, cache, config
+        self.grid = data.grid
+        self.radius = fovea_radius
+        self.mdp = GridMDP(*self.grid)
+        self.horizon = horizon
+        longest = self.grid[0] + self.grid[1] - 1  # a saccade corner to corner plus its stay
+        if "nll" in config.losses and horizon < longest:
+            raise ValueError(f"irl.horizon={horizon} is shorter than the longest saccade on the {self.grid[0]}x"
+                             f"{self.grid[1]} grid plus its stay ({longest} steps); raise irl.horizon")
+        self._trajectories: dict[tuple[int, int], tuple[torch.Tensor, torch.Tensor]] = {}
+        self.use_nll = "nll" in config.losses
+        self.use_map = "visitation" in config.losses
+
+    def _trajectory(self, here: int, goal: int) -> tuple[torch.Tensor, torch.Tensor]:
+        key = (here, goal)
+        if key not in self._trajectories:
+            self._trajectories[key] = saccade_trajectory(self.mdp, here, goal)
+        return self._trajectories[key]
+
+    def build(self, samples: Sequence[Sample]) -> Steps:
+        n, m = self.grid
+        centre = np.array([n // 2, m // 2], dtype=np.int64)
+        states: list[torch.Tensor] = []
+        task: list[int] = []
+        speed: list[float] = []
+        start: list[int] = []
+        nll_rows: list[int] = []
+        trajectories: list[tuple[torch.Tensor, torch.Tensor]] = []
+        map_rows: list[int] = []
+        maps: list[np.ndarray] = []
+        for sample in samples:
+            stack = self.cache.read(sample.video, list(sample.frames))
+            O = stack.L[0].clone()
+            last: np.ndarray | None = None
+            for t, frame in enumerate(sample.frames):
+                target = self.data.target(sample.video, frame)
+                if sample.observer is None:
+                    cells, demonstrated = target.teacher, False
+                else:
+                    cells = target.cells.get(sample.observer, np.zeros((0, 2), np.int64))
+                    demonstrated = True
+                H = stack.H[t]
+                here = last if (self.config.start == "previous" and last is not None) else centre
+                O = update_state(O, H, fovea_masks(self.grid, torch.from_numpy(here[None]), self.radius)[0])
+                has_map = self.use_map and target.grid_map is not None
+                for k in range(max(len(cells), 1)):
+                    nxt = cells[k] if k < len(cells) else None
+                    wants_nll = self.use_nll and demonstrated and nxt is not None
+                    if wants_nll or has_map:
+                        row = len(states)
+                        states.append(O)
+                        task.append(int(stack.task[t]))
+                        speed.append(float(stack.speed_kmh[t]))
+                        here_s = int(here[0]) * m + int(here[1])
+                        start.append(here_s)
+                        if wants_nll:
+                            assert nxt is not None
+                            nll_rows.append(row)
+                            trajectories.append(self._trajectory(here_s, int(nxt[0]) * m + int(nxt[1])))
+                        if has_map:
+                            assert target.grid_map is not None
+                            map_rows.append(row)
+                            maps.append(target.grid_map)
+                    if nxt is not None:
+                        O = update_state(O, H, fovea_masks(self.grid, torch.from_numpy(nxt[None]), self.radius)[0])
+                        here = nxt
+                last = here
+        C = int(self.cache.channels)
+        if trajectories:
+            s_, a_, mask = pad_trajectories(trajectories)
+        else:
+            s_ = a_ = torch.zeros(0, 1, dtype=torch.long)
+            mask = torch.zeros(0, 1, dtype=torch.bool)
+        return Steps(
+            O=torch.stack(states) if states else torch.zeros(0, C, n, m),
+            task=torch.tensor(task, dtype=torch.long),
+            speed=torch.tensor(speed, dtype=torch.float32),
+            start=torch.tensor(start, dtype=torch.long),
+            nll_rows=torch.tensor(nll_rows, dtype=torch.long),
+            nll_states=s_, nll_actions=a_, nll_mask=mask,
+            map_rows=torch.tensor(map_rows, dtype=torch.long),
+            maps=torch.from_numpy(np.stack(maps)).float() if maps else torch.zeros(0, n * m),
+            sequences=len(samples),
+        )
+
+
+@dataclass
+class LossParts:
+    """Sums over the steps of a batch share (divide by the counts for means)."""
+
+    loss: torch.Tensor  # the objective of this share, scaled for DDP (see :func:`batch_loss`)
+    nll_sum: float
+    nll_steps: int
+    map_loss_sum: float
+    kld_sum: float
+    map_steps: int
+
+
+def grid_kld(target: torch.Tensor, pred: torch.Tensor) -> torch.Tensor:
+    """``[V]`` KL(target || pred) in nats of ``[V, S]`` distributions on the grid (both renormalised)."""
+    p = target / target.sum(-1, keepdim=True)
+    q = pred / pred.sum(-1, keepdim=True).clamp_min(torch.finfo(pred.dtype).tiny)
+    return (p * (torch.log(p + _KL_EPS) - torch.log(q + _KL_EPS))).sum(-1)
+
+
+def batch_loss(net: torch.nn.Module, model: MedirlModel, steps: Steps, config: TrainConfig,
+               global_sequences: int, world: int = 1) -> LossParts:
+    """Weighted MaxEnt loss of one share of a batch.
+
+    ``loss = world / B * (w_nll * sum_steps NLL + w_vis * sum_steps map loss)`` with the map
+    loss ``KL(grid map || expected stays, normalised)`` (``train.map_loss=kl``, gradient
+    through soft value iteration and the visitation) or the stays-matching surrogate
+    (``stays_matching``: :func:`~medirl.model.medirl.stays_matching_loss`), and
+    ``B`` the sequences of the *global* batch: DistributedDataParallel averages gradients
+    over the ``world`` ranks, so the update equals one process on the whole batch.
+    ``net`` is the model or its DDP wrapper (the only call with parameters).
+    """
+    R = net(steps.O, steps.task, steps.speed)  # [N, S, A]
+    log_pi = model.policy(R)
+    total = R.sum() * 0.0  # keeps every rank in the graph even with no steps
+    nll_sum = map_sum = kld_sum = 0.0
+    if steps.nll_rows.numel():
+        nll = trajectory_nll(log_pi, steps.nll_states, steps.nll_actions, steps.nll_mask,
+                             index=steps.nll_rows, reduction="none")
+        total = total + config.nll_weight * nll.sum()
+        nll_sum = float(nll.detach().sum())
+    if steps.map_rows.numel():
+        rows = steps.map_rows
+        vis = model.visitation(log_pi[rows], steps.start[rows])
+        target = steps.maps.to(R.dtype)
+        stays = normalise_stays(vis)
+        if config.map_loss == "kl":
+            per_step = grid_kld(target, stays)
+        else:
+            per_step = stays_matching_loss(R[rows], vis, target, reduction="none")
+        total = total + config.visitation_weight * per_step.sum()
+        map_sum = float(per_step.detach().sum())
+        kld_sum = float(grid_kld(steps.maps.double(), stays.detach().double()).sum())
+    return LossParts(total * (world / global_sequences), nll_sum, int(steps.nll_rows.numel()), map_sum, kld_sum,
+                     int(steps.map_rows.numel()))

@@ -1,0 +1,370 @@
+"""MEDIRL training end to end: dataset -> feature cache and targets -> epochs -> checkpoints.
+
+``train(config, dataset, out_dir, cache=None, progress=True, resume=False)`` is the whole of
+``medirl train``; run under ``torchrun`` it trains with DistributedDataParallel. Run folder::
+
+    RUN/config.yaml, environment.json, git.json   (create_run_dir)
+    RUN/features/               the feature cache, when none is given
+    RUN/prepared/               medirl data prepare outputs of the train and val videos
+    RUN/training_data.json      samples per split and every fixation/window left out, by reason
+    RUN/train_state.safetensors weights, optimiser, RNG states, epoch, history (resume)
+    RUN/last.safetensors/.json  the model after the latest epoch
+    RUN/best.safetensors/.json  the model of the best validation epoch
+    RUN/metrics.csv, RUN/tb/    one row / event set per epoch
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from medirl.config.root import MedirlConfig
+from medirl.config.runs import create_run_dir
+from medirl.data.types import Dataset
+from medirl.model.checkpoint import atomic_write_text, save_checkpoint
+from medirl.model.medirl import MedirlModel
+from medirl.perception.cache import FeatureCache
+from medirl.training.data import TrainingData, check_losses, load_training_data, run_prepare
+from medirl.training.distributed import (
+    DistInfo,
+    all_sum,
+    barrier,
+    broadcast_object,
+    global_batchnorm,
+    init_distributed,
+    share,
+    shutdown,
+)
+from medirl.training.schedule import learning_rate
+from medirl.training.state import STATE_NAME, load_train_state, save_train_state
+from medirl.training.steps import StepBuilder, batch_loss
+from medirl.training.validate import HIGHER_IS_BETTER, validate, validation_samples
+
+log = logging.getLogger(__name__)
+
+BEST = "best.safetensors"
+LAST = "last.safetensors"
+METRICS_CSV = "metrics.csv"
+#: Train keys that may change when a run is resumed (they do not change the steps taken).
+RESUMABLE_KEYS = frozenset({"epochs", "early_stopping_patience", "device", "threads", "tensorboard",
+                            "dist_timeout_min"})
+
+
+@dataclass
+class TrainResult:
+    """What a training run produced."""
+
+    run_dir: Path
+    last: Path
+    best: Path | None
+    best_epoch: int | None
+    best_metrics: dict[str, float]
+    history: list[dict[str, float]]
+    epochs_run: int  # epochs trained by this call (after a resume: the new ones)
+    stopped_early: bool
+    cache: Path
+    data_report: dict[str, Any] = field(default_factory=dict)
+
+
+def training_videos(dataset: Dataset, splits: Sequence[str] = ("train", "val")) -> list[str]:
+    """Sorted names of the videos of ``splits``."""
+    return sorted({n for s in splits for n in dataset.video_names(s)})
+
+
+def _complete_videos(path: Path, config_hash: str) -> set[str]:
+    if not (path / "zarr.json").is_file():
+        return set()
+    from medirl.perception.cache import open_root
+
+    root = open_root(path, "r")
+    if config_hash not in dict(root.groups()):
+        return set()
+    return {str(g.attrs["video"]) for _, g in root[config_hash].groups() if g.attrs.get("complete")}
+
+
+def prepare_training_cache(config: MedirlConfig, dataset: Dataset, cache_dir: str | Path,
+                           videos: Sequence[str] | None = None, progress: bool = True,
+                           info: DistInfo | None = None) -> FeatureCache:
+    """Encode the ``videos`` (default: train and val) missing from the feature cache at ``cache_dir``.
+
+    Uses the offline encoder of ``config.perception`` and the resumable cache writer (an
+    existing cache keeps its chunk layout); under DDP each rank encodes every
+    ``world``-th missing video. Returns the cache opened for that encoder.
+    """
+    from tqdm import tqdm
+
+    from medirl.perception.cache import CacheLayout, CacheWriter, shard
+    from medirl.perception.encoder import config_hash
+
+    info = info or DistInfo(0, 1, 0, torch.device("cpu"), False)
+    path = Path(cache_dir)
+    names = training_videos(dataset) if videos is None else sorted(videos)
+    h = config_hash(config.perception)
+    missing = sorted(set(names) - _complete_videos(path, h)) if info.is_main else []
+    missing = broadcast_object(missing, info)
+    if missing:
+        from medirl.perception.encoder import Encoder
+
+        encoder = Encoder(config.perception)
+        layout, dtype = CacheLayout(), config.perception.cache_dtype
+        if (path / "zarr.json").is_file():
+            from medirl.perception.cache import open_root
+
+            root = open_root(path, "r")
+            if h in dict(root.groups()) and "cache" in root[h].attrs:
+                got = root[h].attrs["cache"]
+                layout = CacheLayout(int(got["chunk_frames"]), int(got["warmup_frames"]))
+                dtype = str(got["dtype"])
+        # rank 0 creates the store and the encoder's group before the others open it
+        writer = CacheWriter(path, encoder, layout, dtype) if info.is_main else None
+        barrier(info)
+        writer = writer or CacheWriter(path, encoder, layout, dtype)
+        mine = shard(missing, info.rank, info.world)
+        total = sum(len(dataset.video(n)) for n in mine)
+        log.info("rank %d: encoding %d videos (%d frames) into %s/%s", info.rank, len(mine), total, path, h)
+        with tqdm(total=total, desc="encode" if not info.active else f"encode[{info.rank}]", unit="frame",
+                  disable=not progress, position=info.rank) as bar:
+            for name in mine:
+                writer.encode_video(dataset.video(name), bar)
+        barrier(info)
+    fc = FeatureCache(path, h)
+    absent = sorted(set(names) - set(fc.videos()))
+    if absent:
+        raise KeyError(f"feature cache {path}/{h}: videos {', '.join(absent)} are not completely encoded")
+    return fc
+
+
+def _flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def check_resumable(saved: dict[str, Any], config: MedirlConfig) -> None:
+    """The resumed run must take the same steps: every key but :data:`RESUMABLE_KEYS` equal."""
+    now = _flatten(config.model_dump(mode="json"))
+    before = _flatten(saved)
+    allowed = {f"train.{k}" for k in RESUMABLE_KEYS}
+    diff = sorted(k for k in set(now) | set(before) if k not in allowed and now.get(k) != before.get(k))
+    if diff:
+        detail = ", ".join(f"{k}: {before.get(k)!r} -> {now.get(k)!r}" for k in diff[:8])
+        raise ValueError(f"cannot resume: config differs from the run's ({detail}); only train."
+                         f"{{{', '.join(sorted(RESUMABLE_KEYS))}}} may change")
+
+
+def _write_metrics_csv(path: Path, history: list[dict[str, float]]) -> None:
+    keys: list[str] = []
+    for row in history:
+        keys.extend(k for k in row if k not in keys)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    for row in history:
+        w.writerow({k: row.get(k, "") for k in keys})
+    atomic_write_text(path, buf.getvalue())
+
+
+def _better(value: float, best: float | None, metric: str) -> bool:
+    if best is None:
+        return True
+    return value > best if HIGHER_IS_BETTER[metric] else value < best
+
+
+def _set_threads(config: MedirlConfig, info: DistInfo) -> None:
+    if config.train.threads is not None:
+        torch.set_num_threads(config.train.threads)
+    elif info.active and info.device.type == "cpu":
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // info.world))
+
+
+def build_model(config: MedirlConfig, cache: FeatureCache) -> MedirlModel:
+    """The model for a cache's channels, groups and grid, initialised from ``train.seed``."""
+    torch.manual_seed(config.train.seed)
+    grid = (int(cache.grid[0]), int(cache.grid[1]))
+    return MedirlModel(config.model, cache.channels, cache.groups, grid=grid, irl=config.irl)
+
+
+def train(config: MedirlConfig, dataset: Dataset, out_dir: str | Path, cache: str | Path | None = None,
+          progress: bool = True, resume: bool = False) -> TrainResult:
+    """Train MEDIRL on ``dataset``'s train split, validating on its val split, into ``out_dir``.
+
+    ``cache``: an existing feature cache (missing videos are encoded into it); default
+    ``out_dir/features``. ``resume``: continue from ``out_dir/train_state.safetensors``
+    (the result equals an uninterrupted run with the same config). Under torchrun
+    (``WORLD_SIZE > 1``) this joins the process group and trains with DDP; only rank 0
+    writes the run folder.
+    """
+    info = init_distributed(config.train.device, config.train.dist_timeout_min)
+    try:
+        return _train(config, dataset, Path(out_dir), Path(cache) if cache is not None else None, progress,
+                      resume, info)
+    finally:
+        shutdown(info)
+
+
+def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None, progress: bool, resume: bool,
+           info: DistInfo) -> TrainResult:
+    from torch.nn.parallel import DistributedDataParallel
+    from tqdm import tqdm
+
+    tc = config.train
+    state_path = out / STATE_NAME
+    if info.is_main:
+        if resume and not state_path.is_file():
+            raise FileNotFoundError(f"--resume: no training state at {state_path}")
+        if not resume and state_path.is_file():
+            raise FileExistsError(f"{out} already holds a training run ({STATE_NAME}); resume it or use a new folder")
+        create_run_dir(out, config, name="train")
+    barrier(info)
+    _set_threads(config, info)
+    videos = training_videos(dataset)
+    cache_path = cache if cache is not None else out / "features"
+    fc = prepare_training_cache(config, dataset, cache_path, videos, progress, info)
+    prepared = out / "prepared"
+    if info.is_main:
+        bar = (lambda it: tqdm(list(it), desc="prepare", unit="video")) if progress else None
+        run_prepare(config, dataset, prepared, videos, bar)
+    barrier(info)
+    data = load_training_data(config, dataset, prepared, (int(fc.grid[0]), int(fc.grid[1])))
+    check_losses(data, tc.losses)
+    if info.is_main:
+        atomic_write_text(out / "training_data.json", json.dumps(data.report, indent=2) + "\n")
+        log.info("training data: %s", data.report)
+
+    model = build_model(config, fc)
+    if tc.sync_batchnorm:
+        global_batchnorm(model)
+    model.to(info.device)
+    opt = torch.optim.Adam(model.parameters(), lr=learning_rate(1, tc.schedule), betas=(tc.beta1, tc.beta2),
+                           weight_decay=tc.weight_decay)
+    meta: dict[str, Any] = {"config": config.model_dump(mode="json"), "history": [], "best_value": None,
+                            "best_epoch": None, "bad_epochs": 0, "monitor": tc.best_metric}
+    start = 1
+    if resume:
+        st = load_train_state(state_path)
+        check_resumable(st.meta["config"], config)
+        st.apply(model, opt)
+        meta = st.meta
+        meta["config"] = config.model_dump(mode="json")
+        start = st.epoch + 1
+        log.info("resuming %s after epoch %d", out, st.epoch)
+    net: torch.nn.Module = model
+    if info.active:
+        net = DistributedDataParallel(model, device_ids=[info.device.index] if info.device.type == "cuda" else None)
+    builder = StepBuilder(data, fc, tc, config.model.fovea_radius, config.irl.horizon)
+    val_samples = validation_samples(data, tc.val_max_sequences)
+    writer = None
+    if info.is_main and tc.tensorboard:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"), purge_step=start)
+    train_samples = data.samples["train"]
+    card_data = {"dataset": getattr(dataset, "name", "?"), "root": str(getattr(dataset, "root", "")),
+                 "train_sequences": len(train_samples), "val_sequences": len(val_samples),
+                 "sampling": tc.sampling, "losses": list(tc.losses)}
+    stopped = False
+    epochs_run = 0
+    for epoch in range(start, tc.epochs + 1):
+        tic = time.perf_counter()
+        lr = learning_rate(epoch, tc.schedule)
+        for group in opt.param_groups:
+            group["lr"] = lr
+        order = np.random.default_rng([tc.seed & 0xFFFFFFFF, epoch]).permutation(len(train_samples))
+        batches = [order[i:i + tc.batch_sequences] for i in range(0, len(order), tc.batch_sequences)]
+        if tc.max_batches_per_epoch is not None:
+            batches = batches[:tc.max_batches_per_epoch]
+        model.train()
+        sums = np.zeros(6)
+        bar = tqdm(batches, desc=f"epoch {epoch}/{tc.epochs}", unit="batch", disable=not (progress and info.is_main),
+                   leave=False)
+        for idx in bar:
+            batch = [train_samples[int(i)] for i in idx]
+            steps = builder.build(share(batch, info.rank, info.world)).to(info.device)
+            parts = batch_loss(net, model, steps, tc, len(batch), info.world)
+            opt.zero_grad(set_to_none=True)
+            parts.loss.backward()
+            opt.step()
+            sums += [parts.nll_sum, parts.nll_steps, parts.map_loss_sum, parts.kld_sum, parts.map_steps,
+                     steps.sequences]
+            if parts.nll_steps:
+                bar.set_postfix(nll=f"{parts.nll_sum / parts.nll_steps:.3f}")
+        nll_sum, nll_steps, map_sum, kld_sum, map_steps, seqs = all_sum(list(sums), info)
+        row: dict[str, float] = {
+            "epoch": epoch, "lr": lr, "sequences": seqs,
+            "train_loss": (tc.nll_weight * nll_sum + tc.visitation_weight * map_sum) / max(seqs, 1.0),
+            "train_nll": nll_sum / nll_steps if nll_steps else math.nan,
+            "train_kld": kld_sum / map_steps if map_steps else math.nan,
+        }
+        stop = False
+        if info.is_main:
+            if val_samples:
+                val = validate(model, data, fc, val_samples, config.predict, tc.val_map_size)
+                row.update({f"val_{k}": v for k, v in val.means.items()})
+            row["seconds"] = time.perf_counter() - tic
+            monitor = "train_loss" if tc.best_metric == "loss" else f"val_{tc.best_metric}"
+            if monitor not in row:
+                log.warning("%s not available this epoch (no validation frames with it); best by train_loss", monitor)
+                monitor = "train_loss"
+            metric = "loss" if monitor == "train_loss" else tc.best_metric
+            value = row[monitor]
+            improved = math.isfinite(value) and _better(value, meta["best_value"], metric)
+            if improved:
+                meta["best_value"], meta["best_epoch"], meta["bad_epochs"] = value, epoch, 0
+            else:
+                meta["bad_epochs"] += 1
+            meta["history"].append(row)
+            save_train_state(state_path, model, opt, epoch, meta)
+            save_checkpoint(out / LAST, model, encoder_hash=fc.hash, training_data=card_data,
+                            metrics=_finite(row), extra={"epoch": epoch})
+            if improved:
+                save_checkpoint(out / BEST, model, encoder_hash=fc.hash, training_data=card_data,
+                                metrics=_finite(row), extra={"epoch": epoch, "monitor": monitor})
+            _write_metrics_csv(out / METRICS_CSV, meta["history"])
+            if writer is not None:
+                for key, v in row.items():
+                    if key != "epoch" and math.isfinite(v):
+                        writer.add_scalar(key.replace("_", "/", 1), v, epoch)
+                writer.flush()
+            log.info("epoch %d: %s", epoch, ", ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
+            patience = tc.early_stopping_patience
+            stop = patience is not None and meta["bad_epochs"] >= patience
+        epochs_run += 1
+        if broadcast_object(stop, info):
+            stopped = True
+            log.info("early stopping after epoch %d (%d epochs without improvement)", epoch, meta["bad_epochs"])
+            break
+    if writer is not None:
+        writer.close()
+    meta = broadcast_object(meta, info)
+    best_epoch = meta["best_epoch"]
+    best_row = next((r for r in meta["history"] if r["epoch"] == best_epoch), {})
+    return TrainResult(
+        run_dir=out, last=out / LAST, best=out / BEST if (out / BEST).is_file() else None, best_epoch=best_epoch,
+        best_metrics={k: v for k, v in best_row.items() if k.startswith("val_")}, history=meta["history"],
+        epochs_run=epochs_run, stopped_early=stopped, cache=Path(cache_path), data_report=data.report,
+    )
+
+
+def _finite(row: dict[str, float]) -> dict[str, float | None]:
+    return {k: (v if math.isfinite(v) else None) for k, v in row.items()}
+
+
+__all__ = ["BEST", "LAST", "METRICS_CSV", "TrainResult", "TrainingData", "build_model", "check_resumable",
+           "prepare_training_cache", "train", "training_videos"]

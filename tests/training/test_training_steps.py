@@ -1,0 +1,98 @@
+"""Teacher-forced steps against the state equations, and Adam steps on one batch lowering each loss."""
+
+# ruff: noqa: E741  (O is the paper's name for the foveated state)
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from training_helpers import TinySet, tiny_config
+
+from medirl.data.datasets import open_dataset
+from medirl.model.state import fovea_mask
+from medirl.perception.cache import FeatureCache
+from medirl.training.data import Sample, TrainingData, load_training_data, run_prepare
+from medirl.training.steps import StepBuilder, batch_loss, grid_kld
+from medirl.training.trainer import build_model
+
+
+def _data(tiny_set: TinySet, tmp_path: Path, *extra: str) -> tuple[TrainingData, FeatureCache]:
+    cfg = tiny_config(*extra)
+    ds = open_dataset("synthetic", tiny_set.root)
+    run_prepare(cfg, ds, tmp_path / "prep", ds.video_names("train"))
+    fc = FeatureCache(tiny_set.cache)
+    return load_training_data(cfg, ds, tmp_path / "prep", (6, 8)), fc
+
+
+def test_steps_follow_the_state_equations(tiny_set: TinySet, tmp_path: Path) -> None:
+    data, fc = _data(tiny_set, tmp_path)
+    cfg = tiny_config().train
+    sample = next(s for s in data.samples["train"] if len(s.frames) == 3
+                  and sum(s.observer in data.target(s.video, f).cells for f in s.frames) >= 2)
+    steps = StepBuilder(data, fc, cfg, 1.0, 14).build([sample])
+    stack = fc.read(sample.video, list(sample.frames))
+    O = stack.L[0].clone()
+    rows, starts, nll_targets = [], [], []
+    for t, f in enumerate(sample.frames):
+        tgt = data.target(sample.video, f)
+        E = fovea_mask((6, 8), (3, 4), 1.0)  # the centre of the 6x8 grid
+        O = E * stack.H[t] + (1 - E) * O
+        here = 3 * 8 + 4
+        cells = tgt.cells.get(sample.observer, np.zeros((0, 2), int))
+        for k in range(max(len(cells), 1)):
+            if k < len(cells) or tgt.grid_map is not None:
+                rows.append(O.clone())
+                starts.append(here)
+            if k < len(cells):
+                r, c = (int(v) for v in cells[k])
+                nll_targets.append(r * 8 + c)
+                E = fovea_mask((6, 8), (r, c), 1.0)
+                O = E * stack.H[t] + (1 - E) * O
+                here = r * 8 + c
+    assert steps.O.shape[0] == len(rows)
+    torch.testing.assert_close(steps.O, torch.stack(rows), rtol=0, atol=1e-6)
+    assert steps.start.tolist() == starts
+    # every NLL trajectory starts at its step's cell and ends with the stay on the human's fixation
+    last = steps.nll_mask.sum(1) - 1
+    assert steps.nll_states[torch.arange(len(last)), last].tolist() == nll_targets
+    assert steps.nll_states[:, 0].tolist() == steps.start[steps.nll_rows].tolist()
+
+
+def test_map_only_sequences_use_the_map_teacher(tiny_set: TinySet, tmp_path: Path) -> None:
+    data, fc = _data(tiny_set, tmp_path)
+    cfg = tiny_config("train.losses=[visitation]").train
+    s = data.samples["train"][0]
+    f = next(f for f in s.frames if data.target(s.video, f).grid_map is not None)
+    data.target(s.video, f).teacher = np.array([[0, 0], [5, 7]])
+    steps = StepBuilder(data, fc, cfg, 1.0, 14).build([Sample(s.video, (f,), None)])
+    # two teacher fixations: steps from the centre and from the first teacher cell; no NLL
+    assert steps.start.tolist() == [3 * 8 + 4, 0] and steps.nll_rows.numel() == 0
+    torch.testing.assert_close(steps.maps[0].double(), torch.from_numpy(data.target(s.video, f).grid_map))
+
+
+@pytest.mark.parametrize("loss", ["nll", "visitation"])
+def test_adam_steps_on_one_batch_lower_each_loss(tiny_set: TinySet, tmp_path: Path, loss: str) -> None:
+    data, fc = _data(tiny_set, tmp_path, f"train.losses=[{loss}]")
+    cfg = tiny_config(f"train.losses=[{loss}]")
+    model = build_model(cfg, fc).train()
+    steps = StepBuilder(data, fc, cfg.train, 1.0, 14).build(data.samples["train"][:4])
+    opt = torch.optim.Adam(model.parameters(), lr=0.01, betas=(0.9, 0.99))
+    values = []
+    for _ in range(12):
+        parts = batch_loss(model, model, steps, cfg.train, 4)
+        values.append(parts.nll_sum / parts.nll_steps if loss == "nll" else parts.kld_sum / parts.map_steps)
+        opt.zero_grad()
+        parts.loss.backward()
+        opt.step()
+    assert values[-1] < 0.7 * values[0], values
+
+
+def test_grid_kld_is_zero_on_equal_maps_and_positive_otherwise() -> None:
+    p = torch.tensor([[0.5, 0.5, 0.0], [0.2, 0.3, 0.5]], dtype=torch.float64)
+    q = torch.tensor([[0.5, 0.5, 0.0], [1 / 3, 1 / 3, 1 / 3]], dtype=torch.float64)
+    k = grid_kld(p, q)
+    assert float(k[0]) == pytest.approx(0.0, abs=1e-9)
+    expect = sum(a * np.log(a / (1 / 3)) for a in (0.2, 0.3, 0.5))
+    assert float(k[1]) == pytest.approx(expect, rel=1e-6)
