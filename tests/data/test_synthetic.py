@@ -406,3 +406,23 @@ def test_brake_light_attention_by_hand() -> None:
     # each dilated light is 10 x 8 px = 80 px of 5000, two of them
     assert res.area_fraction == pytest.approx(160 / 5000)
     assert res.lift == pytest.approx(0.6 / 0.032)
+
+
+def test_idm_and_lane_profile_by_hand() -> None:
+    from medirl.data.synthetic.scene import Camera, idm_accel, smoothstep
+
+    # free road: a_max (1 - (v/v0)^4)
+    assert idm_accel(0.0, 10.0, np.inf, 0.0, 1.5, 2.0, 1.2, 2.0) == pytest.approx(1.5)
+    assert idm_accel(10.0, 10.0, np.inf, 0.0, 1.5, 2.0, 1.2, 2.0) == pytest.approx(0.0)
+    assert idm_accel(5.0, 10.0, np.inf, 0.0, 1.5, 2.0, 1.2, 2.0) == pytest.approx(1.5 * (1 - 1 / 16))
+    # standing obstacle 30 m ahead at 10 m/s: s* = 2 + 12 + 100 / (2 sqrt 3)
+    s_star = 2.0 + 12.0 + 100.0 / (2.0 * np.sqrt(3.0))
+    assert idm_accel(10.0, 15.0, 30.0, 10.0, 1.5, 2.0, 1.2, 2.0) == pytest.approx(
+        1.5 * (1 - (10 / 15) ** 4 - (s_star / 30.0) ** 2))
+    t = np.array([0.0, 1.0, 1.5, 2.0, 3.0])
+    assert smoothstep(t, 1.0, 2.0) == pytest.approx([0.0, 0.0, 0.5, 1.0, 1.0])
+    cam = Camera(256, 144, 200.0, 60.0, 1.4)
+    assert cam.z_bottom == pytest.approx(200.0 * 1.4 / 84.0)
+    assert float(cam.row(cam.z_bottom)) == pytest.approx(144.0)
+    assert float(cam.row(10.0, 1.4)) == pytest.approx(60.0)  # at camera height: on the horizon
+    assert float(cam.col(1.75, 20.0, 130.0)) == pytest.approx(130.0 + 200.0 * 1.75 / 20.0)
