@@ -2,8 +2,10 @@
 
 A straight flat road in perspective: every marking is a line through the vanishing point
 ``(vp_x, horizon)``; at the bottom row a lane is ``lane_px`` pixels wide. The ego camera is
-at lateral position ``p`` (lane widths, 0 = centre of lane 0, positive = right), so the
-boundary between lanes ``j - 1`` and ``j`` meets the bottom at ``W/2 + (j - 0.5 - p) lane_px``.
+at lateral position ``p`` (lane widths, 0 = centre of lane 0, positive = right) and, as for
+a pinhole over a flat road with any yaw, its own track is the vertical through the vanishing
+point, so the boundary between lanes ``j - 1`` and ``j`` meets the bottom at
+``vp_x + (j - 0.5 - p) lane_px``.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ class Scene:
 
     def boundary_x(self, j: int, y: float | np.ndarray) -> np.ndarray:
         """Column of the boundary between lanes ``j - 1`` and ``j`` at row ``y``."""
-        xb = W / 2 + (j - 0.5 - self.p) * self.lane_px
+        xb = self.vp_x + (j - 0.5 - self.p) * self.lane_px  # the camera's track is the vp column
         t = (np.asarray(y, dtype=np.float64) - self.horizon) / (H - self.horizon)
         return self.vp_x + t * (xb - self.vp_x)
 

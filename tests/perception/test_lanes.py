@@ -110,10 +110,12 @@ def test_line_geometry_and_offset() -> None:
     right = LaneLine.through((228.0, 144.0), (128.0, 60.0))
     assert intersect(left, right) == pytest.approx((128.0, 60.0))
     assert intersect(left, left) is None
-    assert lateral_offset(left, right, 256, 144) == pytest.approx(0.0)
+    assert lateral_offset(left, right, 128.0, 144) == pytest.approx(0.0)
     shifted = LaneLine.through((78.0, 144.0), (128.0, 60.0))
     # lane [78, 228] is 150 wide, its centre 153 is 25 px right of the camera: offset -1/6
-    assert lateral_offset(shifted, right, 256, 144) == pytest.approx(-25 / 150)
+    assert lateral_offset(shifted, right, 128.0, 144) == pytest.approx(-25 / 150)
+    # a panned camera: its track is the vanishing point's column, not the image centre
+    assert lateral_offset(shifted, right, 153.0 + 15.0, 144) == pytest.approx(0.1)
     with pytest.raises(ValueError, match="same row"):
         LaneLine.through((0.0, 5.0), (3.0, 5.0))
 

@@ -24,11 +24,13 @@ class LaneConfig(StrictModel):
     cluster_tol: float = Field(0.08, gt=0.0, description="segments whose bottom x differ by less than this fraction of width form one line")
     smoothing: float = Field(0.5, ge=0.0, lt=1.0, description="weight of the previous estimate in the exponential smoothing")
     jump_tol: float = Field(0.25, gt=0.0, description="a line moving more than this fraction of the lane width is a new line (no smoothing)")
+    width_tol: float = Field(0.3, gt=0.0, description="a boundary changing the lane width by more than this fraction is a misfit")
     max_missing: int = Field(10, ge=0, description="frames a side keeps its previous line when not seen")
     missing_decay: float = Field(0.8, ge=0.0, le=1.0, description="confidence factor per frame a kept line was not seen")
     prior_lane_width: float = Field(0.8, gt=0.0, description="lane width at the bottom row, fraction of image width, when a side was never seen")
     lane_change_window: int = Field(5, ge=1, description="frame-to-frame steps whose median is the lateral speed")
     lane_change_speed: float = Field(0.015, gt=0.0, description="median lateral speed (lane widths per frame) that flags a lane change; 0.015 = 0.22 lanes/s at 15 fps")
+    lane_change_net: float = Field(1.0, ge=0.0, description="net drift over the window needed, in units of window x lane_change_speed")
     lane_change_hold: int = Field(0, ge=0, description="frames the flag stays on after the drift stops")
 
 

@@ -8,29 +8,36 @@ Per frame (all in model-input pixels, ``y`` down):
    segment is extended to a line ``x = s y + b`` (``s = dx/dy``) and summarised by
    ``x_b``, its column at the bottom edge ``y = H``. Segments with similar ``x_b`` are one
    marking (both Canny edges of a painted stripe, and the dashes of a dashed line).
-   Markings meeting the bottom left of the camera centre ``W/2`` are left boundaries
-   (for lines through a vanishing point near the centre that is the slope sign, ``s < 0``),
-   the others right ones. Only segments whose line passes within ``vp_tol`` of the width
+   The camera's own track, the road line through the point beneath it, is the vertical
+   through the vanishing point (for a pinhole over a flat road, with any yaw: its image
+   column ``vp_x + f * 0 / Z`` does not depend on the distance ``Z``), so markings meeting
+   the bottom left of ``vp_x`` are left boundaries (for lines through the vanishing point
+   that is the slope sign, ``s < 0``), the others right ones. Only segments whose line passes within ``vp_tol`` of the width
    of this frame's vanishing-point estimate count: the length-weighted least-squares point
    nearest to all steep, non-vertical segment lines, refined by trimming far lines
    (vehicle edges and rain streaks do not point at it); the ego lane's boundaries are the nearest of each to ``W/2``.
    Each is fitted by length-weighted least squares over its segments' end points.
-3. Temporal smoothing per side: an exponential average of ``(s, b)`` with the previous
+3. A measured boundary that would change the lane's bottom width by more than
+   ``width_tol`` of its running width is a misfit and dropped (the side that moved most);
+   crossing a marking shifts both boundaries and keeps the width. Temporal smoothing per side: an exponential average of ``(s, b)`` with the previous
    estimate, unless the line moved by more than ``jump_tol`` lane widths (a new line, e.g.
    after crossing a marking), which is taken as measured. A side not seen keeps its last
    line for ``max_missing`` frames, then falls back to the prior lane (``prior_lane_width``
-   of the image width at the bottom, symmetric about the centre).
+   of the image width at the bottom, symmetric about the vanishing point's column).
 4. The vanishing point is the lines' intersection, exponentially smoothed
    (``vp_smoothing``); ``horizon_y`` its row (clipped to the image). The camera's pitch
    does not jump, so a per-frame estimate farther than ``vp_gate`` of the width from the
    tracked one is rejected (the segment filter of step 2 then uses the tracked point).
    Without lines: the previous one, else ``(W/2, horizon_prior H)``.
-5. Lateral offset ``o = (W/2 - (x_L + x_R)/2) / (x_R - x_L)`` at the bottom row, in lane
+5. Lateral offset ``o = (vp_x - (x_L + x_R)/2) / (x_R - x_L)`` at the bottom row, in lane
    widths (0 = lane centre, +-0.5 = on a boundary, positive = right of centre). Crossing a
    marking makes ``o`` jump by about 1; unwrapping those jumps gives a continuous lateral
    position ``p``. ``c = 1`` while the median of its last ``K = lane_change_window``
-   frame-to-frame steps is at least ``lane_change_speed`` lane widths per frame in size
-   (the median ignores single-frame misdetections), and for ``lane_change_hold`` frames after.
+   frame-to-frame steps is at least ``v = lane_change_speed`` lane widths per frame in size
+   (the median ignores single-frame misdetections) and the net drift over them is at least
+   ``lane_change_net * K * v`` (jitter of a poorly seen lane moves both ways), and for
+   ``lane_change_hold`` frames after; never in the first ``K`` frames of a video, while
+   the estimate still converges.
 """
 
 from __future__ import annotations
@@ -100,8 +107,8 @@ class LaneEstimate:
 
 
 def _default_line(side: int, width: int, height: int, vp: tuple[float, float], lane_width: float) -> LaneLine:
-    """Prior boundary: through the vanishing point and ``W/2 -+ lane_width W / 2`` at the bottom."""
-    x_b = width / 2.0 + side * lane_width * width / 2.0
+    """Prior boundary: through the vanishing point and ``vp_x -+ lane_width W / 2`` at the bottom."""
+    x_b = vp[0] + side * lane_width * width / 2.0
     return LaneLine.through((x_b, float(height)), (vp[0], min(vp[1], height - 1.0)))
 
 
@@ -184,7 +191,7 @@ def fit_boundaries(
     s = dx / dy
     x_b = x0 + s * (height - y0)
     length = np.hypot(dx, dy)
-    centre = width / 2.0
+    centre = width / 2.0 if vanishing_point is None else vanishing_point[0]  # the camera's track
     order = np.argsort(x_b)
     tol = config.cluster_tol * width
     # 1-D clustering of bottom columns: a gap wider than tol starts a new marking
@@ -231,11 +238,12 @@ def _distance(p: tuple[float, float], q: tuple[float, float]) -> float:
     return float(np.hypot(p[0] - q[0], p[1] - q[1]))
 
 
-def lateral_offset(left: LaneLine, right: LaneLine, width: int, height: int) -> float:
-    """Ego position in the lane at the bottom row, in lane widths (0 centre, +0.5 on the right line)."""
+def lateral_offset(left: LaneLine, right: LaneLine, ego_x: float, height: int) -> float:
+    """Ego position in the lane at the bottom row ``height``, in lane widths (0 centre, +0.5 on the
+    right line); ``ego_x`` is the camera's track column, the vanishing point's ``x``."""
     xl, xr = float(left.x_at(height)), float(right.x_at(height))
     lane = max(xr - xl, 1e-6)
-    return (width / 2.0 - (xl + xr) / 2.0) / lane
+    return (ego_x - (xl + xr) / 2.0) / lane
 
 
 class LaneTracker:
@@ -249,6 +257,7 @@ class LaneTracker:
         self._lines: list[LaneLine | None] = [None, None]  # left, right
         self._missing = [0, 0]
         self._vp: tuple[float, float] | None = None
+        self._width: float | None = None  # running lane width at the bottom row, px
         self._shape: tuple[int, int] | None = None
         self._prev_offset: float | None = None
         self._position = 0.0
@@ -276,6 +285,7 @@ class LaneTracker:
             vp_frame = vp_prior  # the camera's horizon does not jump between frames
         measured = fit_boundaries(segments, w, h, cfg, vp_frame)
 
+        measured = self._plausible(measured, h)
         lane_px = self._lane_width_px(w, h)
         for side in (0, 1):
             new, old = measured[side], self._lines[side]
@@ -291,6 +301,9 @@ class LaneTracker:
                 self._missing[side] += 1
                 if self._missing[side] > cfg.max_missing:
                     self._lines[side] = None
+        if self._lines[0] is not None and self._lines[1] is not None and None not in measured:
+            width_now = float(self._lines[1].x_at(h) - self._lines[0].x_at(h))
+            self._width = width_now if self._width is None else 0.8 * self._width + 0.2 * width_now
 
         left = self._lines[0] or _default_line(-1, w, h, vp_prior, cfg.prior_lane_width)
         right = self._lines[1] or _default_line(+1, w, h, vp_prior, cfg.prior_lane_width)
@@ -306,12 +319,34 @@ class LaneTracker:
                 vp = (a * self._vp[0] + (1 - a) * vp[0], a * self._vp[1] + (1 - a) * vp[1])
         self._vp = (float(vp[0]), float(np.clip(vp[1], 0.0, h - 1.0)))
 
-        offset = lateral_offset(left, right, w, h)
+        offset = lateral_offset(left, right, self._vp[0], h)
         c = self._lane_change(offset)
         confidence = sum(
             (0.0 if self._lines[s] is None else cfg.missing_decay ** self._missing[s]) for s in (0, 1)
         ) / 2.0
         return LaneEstimate(left, right, self._vp, self._vp[1], offset, c, float(confidence), h, w)
+
+    def _plausible(self, measured: tuple[LaneLine | None, LaneLine | None], h: int
+                   ) -> tuple[LaneLine | None, LaneLine | None]:
+        """Drop a measured boundary that would make the lane's bottom width differ from the
+        tracked width by more than ``width_tol`` (a misfit; crossing a marking moves both
+        boundaries by a lane and keeps the width). The side that moved most goes."""
+        if self._width is None:
+            return measured
+        lines = [measured[s] if measured[s] is not None else self._lines[s] for s in (0, 1)]
+        left, right = lines
+        if left is None or right is None:
+            return measured
+        width = float(right.x_at(h) - left.x_at(h))
+        if abs(width - self._width) <= self.config.width_tol * self._width:
+            return measured
+        moves = []
+        for s in (0, 1):
+            new, old = measured[s], self._lines[s]
+            moves.append(0.0 if new is None or old is None else abs(float(new.x_at(h) - old.x_at(h))))
+        out = list(measured)
+        out[int(np.argmax(moves))] = None
+        return out[0], out[1]
 
     def _lane_width_px(self, w: int, h: int) -> float:
         left, right = self._lines
@@ -329,7 +364,11 @@ class LaneTracker:
         self._history.append(self._position)
         # the median step ignores a one-frame misdetection (it makes one step out and one back)
         steps = np.diff(np.asarray(self._history))
-        if len(steps) and abs(float(np.median(steps))) >= self.config.lane_change_speed:
+        speed = self.config.lane_change_speed
+        # and the net drift must agree: jitter of a poorly seen lane has large steps both ways
+        warm = len(steps) == self.config.lane_change_window  # the first estimates still converge
+        if warm and abs(float(np.median(steps))) >= speed and \
+                abs(float(steps.sum())) >= self.config.lane_change_net * speed * len(steps):
             self._hold = self.config.lane_change_hold
             return 1
         flag = int(self._hold > 0)
