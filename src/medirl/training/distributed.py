@@ -12,6 +12,7 @@ from __future__ import annotations
 import datetime as _dt
 import logging
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -134,13 +135,22 @@ class GlobalBatchNorm2d(nn.BatchNorm2d):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if not (self.training and dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1):
             return super().forward(x)
-        from torch.distributed.nn.functional import all_reduce
+        with warnings.catch_warnings():
+            # the differentiable all-reduce; its replacement in _functional_collectives is private API
+            warnings.simplefilter("ignore", FutureWarning)
+            from torch.distributed.nn.functional import all_reduce as _all_reduce
+
+        def all_reduce(t: torch.Tensor) -> torch.Tensor:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", FutureWarning)
+                out: torch.Tensor = _all_reduce(t)
+            return out
 
         dims = (0, 2, 3)
         local = torch.cat([x.sum(dims), torch.tensor([x.numel() / x.shape[1]], dtype=x.dtype, device=x.device)])
         total = all_reduce(local)
         count = total[-1]
-        if float(count) < 2:
+        if float(count.detach()) < 2:
             raise ValueError(f"batch norm needs at least 2 values per channel over all ranks, got {int(count)}")
         mean = total[:-1] / count
         centred = x - mean.view(1, -1, 1, 1)
