@@ -307,3 +307,22 @@ def test_map_metrics_matches_single_metrics(rng: np.random.Generator) -> None:
     got = M.map_metrics(P, Q, beta_squared=0.3)
     assert got == pytest.approx({"CC": M.cc(P, Q), "KLD": M.kld(P, Q), "SIM": M.sim(P, Q),
                                  "F_beta": M.f_beta(P, Q, 0.3).f_beta}, abs=1e-12)
+
+
+def test_fixation_metrics_matches_single_metrics(rng: np.random.Generator) -> None:
+    P, B = rng.random((9, 16)), rng.random((4, 4)) + 0.1
+    shape = (18, 32)
+    F = rng.uniform(0, [32, 18], size=(25, 2))
+    neg = rng.uniform(0, [32, 18], size=(300, 2))
+    counts = np.bincount(M.fixation_indices(neg, shape), minlength=18 * 32).reshape(shape)
+    got = M.fixation_metrics(P, F, shape, B, n_splits=50, seed=4, negative_counts=counts)
+    assert got == pytest.approx({
+        "NSS": M.nss(P, F, shape), "AUC_Judd": M.auc_judd(P, F, shape),
+        "AUC_Borji": M.auc_borji(P, F, shape, n_splits=50, seed=4),
+        "IG": M.information_gain(P, F, B, shape),
+        # per-pixel negative counts give the same exact s-AUC as the negative points
+        "sAUC": M.auc_shuffled(P, F, neg, shape).value}, abs=1e-12)
+    # Judd through the per-pixel ranking equals the plain ROC of positives vs the other pixels.
+    p = M.resize_bilinear(P, shape).ravel()
+    pos = np.unique(M.fixation_indices(F, shape))
+    assert got["AUC_Judd"] == pytest.approx(M.roc_auc(p[pos], np.delete(p, pos)), abs=1e-12)

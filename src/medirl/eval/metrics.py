@@ -335,16 +335,26 @@ def _borji(flat: FloatArray, pos_idx: IntArray, n_splits: int, seed: int) -> flo
 
 
 def _nss(p: FloatArray, fix_idx: IntArray) -> float:
-    if p.max() == p.min():
+    lo, hi = float(p.min()), float(p.max())
+    if hi == lo:
         return 0.0
-    p = p / p.max()  # NSS is scale-free; this keeps the variance of tiny maps from underflowing
-    return float(((p.ravel()[fix_idx] - p.mean()) / p.std()).mean())
+    # Deviations in units of the range (NSS is scale-free), so tiny maps cannot underflow.
+    d = np.subtract(p, p.mean())
+    d /= hi - lo
+    sd = np.sqrt(np.einsum("ij,ij->", d, d) / d.size)  # population std
+    return float(d.ravel()[fix_idx].mean() / sd)
 
 
 def _ig(p: FloatArray, baseline: FloatArray, fix_idx: IntArray) -> float:
-    P = _as_distribution(p).ravel()[fix_idx]
-    B = _as_distribution(baseline).ravel()[fix_idx]
-    return float(np.mean(np.log2(EPS + P) - np.log2(EPS + B)))
+    # Only the fixated values are normalised: P'(f) = P(f) / sum P (uniform for an all-zero map).
+    def at_fixations(m: FloatArray) -> FloatArray:
+        total = float(m.sum())
+        if total <= 0.0:
+            return np.full(fix_idx.size, 1.0 / m.size)
+        out: FloatArray = m.ravel()[fix_idx] / total
+        return out
+
+    return float(np.mean(np.log2(EPS + at_fixations(p)) - np.log2(EPS + at_fixations(baseline))))
 
 
 def _fixations(pred: NDArray[np.generic], fixations: NDArray[np.generic],
