@@ -116,7 +116,7 @@ def _quads(x_left: np.ndarray, x_right: np.ndarray, z0: np.ndarray, z1: np.ndarr
         pts = [(x_left, z0, y_m0), (x_right, z0, y_m0), (x_right, z0, y_m1), (x_left, z0, y_m1)]
     out = np.stack([np.stack([cam.col(x, z, vp), cam.row(z, y)], -1) for x, z, y in pts], 1)
     out = np.clip(out, -4 * cam.width, 4 * cam.width)
-    return np.round(out * (1 << _SHIFT)).astype(np.int32)
+    return np.asarray(np.round(out * (1 << _SHIFT)), dtype=np.int32)
 
 
 def _fill(img: np.ndarray, ids: np.ndarray, box: tuple[int, int, int, int], color: tuple[int, ...],
@@ -254,11 +254,11 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
             shadow = _rect(x0 - 0.03 * bw, x1 + 0.03 * bw, yb - 0.03 * bh, yb + 0.04 * bh)
             _fill(img, ids, (shadow[0], shadow[2], shadow[1], shadow[3]), (28, 28, 30), None)
             parts, lights = _vehicle_parts(v.kind, x0, x1, yt, yb)
-            for box, part in parts:
-                _fill(img, ids, box, _paint(part, v.color), oid)
+            for part_box, part in parts:
+                _fill(img, ids, part_box, _paint(part, v.color), oid)
             lit = bool(v.brake[k])
-            for box in lights:
-                _fill(img, ids, box, BRAKE_UNLIT_RGB, oid)
+            for light_box in lights:
+                _fill(img, ids, light_box, BRAKE_UNLIT_RGB, oid)
             full = _rect(x0, x1, yt, yb)
             box = _clip((full[0], full[2], full[1], full[3]), w, h)
             if box is None:
@@ -291,12 +291,12 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
                 lamp = (lb[0], lb[2], lb[1], lb[3])
                 _fill(img, ids, lamp, LAMP_OFF_RGB, -2)
                 lamps[name] = lamp
-            box = _clip(housing, w, h)
+            tl_box = _clip(housing, w, h)
             lamp_box = _clip(lamps[state], w, h)
-            if box is not None:
+            if tl_box is not None:
                 if lamp_box is not None:
                     emissive.append((lamp_box, LAMP_RGB[state], -2))
-                light_info.append({"id": tl.id, "box": box, "state": state, "lamp": lamp_box,
+                light_info.append({"id": tl.id, "box": tl_box, "state": state, "lamp": lamp_box,
                                    "distance_m": round(z, 2)})
 
     # Lighting and weather act on the scene; lamps are emissive and drawn after.
@@ -312,9 +312,9 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
             cv2.line(layer, (int(xi), int(yi)), (int(xi + 0.25 * li), int(yi + li)), 255, 1, cv2.LINE_AA)
         a = layer[..., None].astype(np.float32) * (0.35 / 255.0)
         img = img * (0.88 * (1 - a)) + (200.0 * a + 14.0)
-    for box, color, owner in emissive:
-        region = img[box[1]:box[3], box[0]:box[2]]
-        region[ids[box[1]:box[3], box[0]:box[2]] == owner] = color
+    for ebox, color, owner in emissive:
+        region = img[ebox[1]:ebox[3], ebox[0]:ebox[2]]
+        region[ids[ebox[1]:ebox[3], ebox[0]:ebox[2]] == owner] = color
     if style.noise_std > 0:
         img = img + rng.standard_normal(img.shape, dtype=np.float32) * style.noise_std
     frame = np.clip(np.rint(img), 0, 255).astype(np.uint8)

@@ -51,11 +51,11 @@ class Camera:
 
     def row(self, z: np.ndarray | float, y_m: np.ndarray | float = 0.0) -> np.ndarray:
         """Image row of a point ``y_m`` metres above the road, ``z`` metres ahead."""
-        return self.horizon_y + self.focal_px * (self.height_m - np.asarray(y_m)) / np.asarray(z)
+        return np.asarray(self.horizon_y + self.focal_px * (self.height_m - np.asarray(y_m)) / np.asarray(z))
 
     def col(self, x_m: np.ndarray | float, z: np.ndarray | float, vp_x: float) -> np.ndarray:
         """Image column of a point ``x_m`` metres right of the camera, ``z`` metres ahead."""
-        return vp_x + self.focal_px * np.asarray(x_m) / np.asarray(z)
+        return np.asarray(vp_x + self.focal_px * np.asarray(x_m) / np.asarray(z))
 
     @property
     def z_bottom(self) -> float:
@@ -347,12 +347,12 @@ def build_scene(name: str, task: str, rng: np.random.Generator, cfg: SyntheticCo
             d = line - (ag.s + ag.v * (t_y + ag.reaction_s)) - ag.length
             ag.ignores_light = d <= 0 or ag.v**2 / (2 * max(d, 1e-3)) > 4.5
 
-    s, v, lit = _simulate(agents, lights, n_frames, fps, lw, n_lanes)
+    s_all, v_all, lit_all = _simulate(agents, lights, n_frames, fps, lw, n_lanes)
     vehicles = []
     for i, (ag, (k_name, w, h, length, role)) in enumerate(zip(agents[1:], meta, strict=True)):
         color = BODY_COLORS[int(rng.integers(0, len(BODY_COLORS)))]
-        vehicles.append(VehicleTrack(i, k_name, color, w, h, length, s[i + 1], ag.x_of_t, v[i + 1],
-                                     lit[i + 1], role))
+        vehicles.append(VehicleTrack(i, k_name, color, w, h, length, s_all[i + 1], ag.x_of_t, v_all[i + 1],
+                                     lit_all[i + 1], role))
 
     # Vanishing point: slow drift (road curvature) plus yaw while moving sideways
     # (a lateral velocity u at speed v turns the heading by about u / v).
@@ -361,14 +361,14 @@ def build_scene(name: str, task: str, rng: np.random.Generator, cfg: SyntheticCo
     phase = float(rng.uniform(0, 2 * math.pi))
     drift = cfg.vp_drift_px * scale * np.sin(2 * math.pi * t / period + phase)
     lat_vel = np.gradient(ego_x, 1.0 / fps) if n_frames > 1 else np.zeros(n_frames)
-    yaw_px = np.clip(-focal * lat_vel / np.maximum(v[0], 3.0), -0.06 * cfg.width, 0.06 * cfg.width)
+    yaw_px = np.clip(-focal * lat_vel / np.maximum(v_all[0], 3.0), -0.06 * cfg.width, 0.06 * cfg.width)
     pan = float(rng.uniform(-cfg.camera_pan, cfg.camera_pan)) * cfg.width
     vp_x = np.clip(cfg.width / 2.0 + pan + drift + yaw_px, 0.05 * cfg.width, 0.95 * cfg.width)
 
     return Scene(
         name=name, task=task, fps=fps, camera=camera, n_lanes=n_lanes, lane_width_m=lw,
         time_of_day=time_of_day, weather=weather, kind=kind,
-        ego_s=s[0], ego_x=ego_x, ego_v=v[0], lane_change=lane_change, lane_change_dir=plan_dir,
+        ego_s=s_all[0], ego_x=ego_x, ego_v=v_all[0], lane_change=lane_change, lane_change_dir=plan_dir,
         vp_x=vp_x, vehicles=vehicles, lights=lights, style_seed=int(rng.integers(0, 2**31 - 1)),
         events=events,
     )
