@@ -66,6 +66,9 @@ class PredictConfig(StrictModel):
     sigma_px: float | None = Field(
         None, gt=0.0, description="Gaussian sigma of the map in frame pixels (one degree); None = one patch width"
     )
+    threads: int = Field(
+        1, ge=0, description="torch intra-op threads while the head runs (restored after each frame); 0 = unchanged"
+    )
     write_png: bool = Field(True, description="also write each map as an 8-bit PNG")
     write_video: bool = Field(True, description="write DIR/<video>_overlay.mp4 with heat map and scanpath")
     overlay_fps: float = Field(10.0, gt=0.0, description="frame rate of the overlay video when the source has none")

@@ -167,6 +167,32 @@ class Predictor:
     def fps(self) -> float:
         return self.frames / self.seconds if self.seconds > 0 else float("nan")
 
+    def _fixate_frame(
+        self, state: FoveatedState, ior: InhibitionOfReturn, H: torch.Tensor, L: torch.Tensor,
+        task: torch.Tensor, speed: torch.Tensor, start: tuple[int, int], gen: torch.Generator,
+    ) -> tuple[list[tuple[int, int]], torch.Tensor]:
+        """Steps 1-2 of the module docstring for one frame: the K fixated cells and ``sum_k p_k [S]``."""
+        g = (int(H.shape[-2]), int(H.shape[-1]))
+        device = H.device
+        with torch.inference_mode():
+            state.new_frame(H, L)
+            cell = torch.tensor([start], device=device)
+            state.fixate(cell)
+            ior.visit(int(cell_index(cell, g[1])))
+            acc = torch.zeros(g[0] * g[1], dtype=torch.float64)
+            cells: list[tuple[int, int]] = []
+            for _ in range(self.config.fixations_per_frame):
+                assert state.O is not None
+                log_pi = self.model.policy(self.model.reward(state.O, task, speed), g)
+                p = self.model.attention(log_pi, cell_index(cell, g[1]), g).reshape(-1).cpu()
+                acc += p.to(torch.float64)
+                nxt = choose_fixation(p, ior.weights(), self.config.mode, gen)
+                ior.visit(nxt)
+                cell = index_cell(torch.tensor([nxt], device=device), g[1])
+                state.fixate(cell)
+                cells.append((int(cell[0, 0]), int(cell[0, 1])))
+        return cells, acc
+
     def predict_video(
         self,
         stacks: Iterable[FeatureStack],
@@ -178,7 +204,6 @@ class Predictor:
         ``stacks`` yields one unbatched (or ``B = 1``) feature stack per frame, in order.
         """
         cfg = self.config
-        K = cfg.fixations_per_frame
         gen = torch.Generator().manual_seed(cfg.seed)
         state = FoveatedState(self.model.config.fovea_radius)
         ior: InhibitionOfReturn | None = None
@@ -202,23 +227,14 @@ class Predictor:
                 start = cell_of_point(start_px[0], start_px[1], frame_size, g)
             else:
                 start = cell_of_point(frame_size[1] / 2.0, frame_size[0] / 2.0, frame_size, g)
-            with torch.inference_mode():
-                state.new_frame(H, L)
-                cell = torch.tensor([start], device=device)
-                state.fixate(cell)
-                ior.visit(int(cell_index(cell, g[1])))
-                acc = torch.zeros(g[0] * g[1], dtype=torch.float64)
-                cells: list[tuple[int, int]] = []
-                for _ in range(K):
-                    assert state.O is not None
-                    log_pi = self.model.policy(self.model.reward(state.O, task, speed), g)
-                    p = self.model.attention(log_pi, cell_index(cell, g[1]), g).reshape(-1).cpu()
-                    acc += p.to(torch.float64)
-                    nxt = choose_fixation(p, ior.weights(), cfg.mode, gen)
-                    ior.visit(nxt)
-                    cell = index_cell(torch.tensor([nxt], device=device), g[1])
-                    state.fixate(cell)
-                    cells.append((int(cell[0, 0]), int(cell[0, 1])))
+            outer_threads = torch.get_num_threads()
+            if cfg.threads:
+                # Tiny ops: extra intra-op threads only add synchronisation stalls (docs/benchmarks.md).
+                torch.set_num_threads(cfg.threads)
+            try:
+                cells, acc = self._fixate_frame(state, ior, H, L, task, speed, start, gen)
+            finally:
+                torch.set_num_threads(outer_threads)
             grid_map = (acc / acc.sum()).to(torch.float32).view(g).numpy()
             attention = frame_map(grid_map, frame_size, sigma)
             fixations = [(k, *point_of_cell(c, frame_size, g)) for k, c in enumerate(cells)]
