@@ -313,10 +313,14 @@ def _positive_values(p: FloatArray, fixations: NDArray[np.generic]) -> tuple[Flo
 def _pixel_wins(flat: FloatArray, pos_idx: IntArray) -> FloatArray:
     """Per pixel ``[N]``: positives above its value plus half the positives tied with it."""
     s = np.sort(flat[pos_idx])
-    lo = np.searchsorted(s, flat, side="left")
-    hi = np.searchsorted(s, flat, side="right")
-    out: FloatArray = np.subtract(float(pos_idx.size), 0.5 * (lo + hi), dtype=np.float64)
-    return out
+    hi = np.searchsorted(s, flat, side="right")  # positives at or below each pixel
+    wins: FloatArray = np.subtract(pos_idx.size, hi, dtype=np.float64)
+    # A pixel ties with a positive iff it equals the largest positive not above it; only those
+    # pixels need the second (left) search, which halves the cost on continuous maps.
+    tied = np.flatnonzero((hi > 0) & (s[np.maximum(hi - 1, 0)] == flat))
+    if tied.size:
+        wins[tied] += 0.5 * (hi[tied] - np.searchsorted(s, flat[tied], side="left"))
+    return wins
 
 
 def _judd(wins: FloatArray, pos_idx: IntArray) -> float:
