@@ -74,12 +74,17 @@ def saccade_amplitudes(scanpaths: Sequence[NDArray[np.generic]]) -> FloatArray:
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
-def wasserstein_1d(u: NDArray[np.generic], v: NDArray[np.generic]) -> float:
-    """Earth mover's distance between two 1-D samples, ``integral |F_u(t) - F_v(t)| dt``."""
+def _sorted_samples(u: NDArray[np.generic], v: NDArray[np.generic]) -> tuple[FloatArray, FloatArray]:
     a = np.sort(np.asarray(u, dtype=np.float64).ravel())
     b = np.sort(np.asarray(v, dtype=np.float64).ravel())
     if a.size == 0 or b.size == 0:
         raise ValueError(f"both samples must be non-empty, got {a.size} and {b.size}")
+    return a, b
+
+
+def wasserstein_1d(u: NDArray[np.generic], v: NDArray[np.generic]) -> float:
+    """Earth mover's distance between two 1-D samples, ``integral |F_u(t) - F_v(t)| dt``."""
+    a, b = _sorted_samples(u, v)
     t = np.concatenate([a, b])
     t.sort()
     Fa = np.searchsorted(a, t[:-1], side="right") / a.size
@@ -89,10 +94,7 @@ def wasserstein_1d(u: NDArray[np.generic], v: NDArray[np.generic]) -> float:
 
 def ks_statistic(u: NDArray[np.generic], v: NDArray[np.generic]) -> float:
     """Two-sample Kolmogorov-Smirnov statistic ``sup_t |F_u(t) - F_v(t)|``."""
-    a = np.sort(np.asarray(u, dtype=np.float64).ravel())
-    b = np.sort(np.asarray(v, dtype=np.float64).ravel())
-    if a.size == 0 or b.size == 0:
-        raise ValueError(f"both samples must be non-empty, got {a.size} and {b.size}")
+    a, b = _sorted_samples(u, v)
     t = np.concatenate([a, b])
     Fa = np.searchsorted(a, t, side="right") / a.size
     Fb = np.searchsorted(b, t, side="right") / b.size
