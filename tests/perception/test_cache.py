@@ -29,7 +29,7 @@ from medirl.perception.config import PerceptionConfig
 from medirl.perception.encoder import Encoder
 
 LAYOUT = CacheLayout(chunk_frames=2, warmup_frames=1)
-ARRAYS = ("H", "L", "task", "lane_change", "speed_kmh", "signal", "done", "crc")
+ARRAYS = ("HL", "task", "lane_change", "speed_kmh", "signal", "done", "crc")
 
 
 def write_generic(root: Path, lengths: dict[str, int]) -> Path:
@@ -118,7 +118,7 @@ def test_every_done_chunk_has_a_valid_crc(reference):
         for _, vg in g.groups():
             n = vg.attrs["frames"]
             for k, (s, e) in enumerate(LAYOUT.chunks(n)):
-                data = {a: np.asarray(vg[a][s:e]) for a in ("H", "L", "task", "lane_change", "speed_kmh", "signal")}
+                data = {a: np.asarray(vg[a][s:e]) for a in ("HL", "task", "lane_change", "speed_kmh", "signal")}
                 assert vg["done"][k] == 1 and _chunk_crc(data) == vg["crc"][k]
 
 
@@ -150,13 +150,13 @@ def test_corrupt_chunk_is_detected_and_reencoded(reference, dataset_root, encode
     store = tmp_path / "cache"
     shutil.copytree(reference, store)
     g = zarr.open_group(str(store / encoder.hash / "a"), mode="a")
-    g["H"][2:4] = 0  # damage chunk 1's data behind the writer's back
+    g["HL"][2:4] = 0  # damage chunk 1's data behind the writer's back
     g.attrs["complete"] = False
     writer = CacheWriter(store, encoder, LAYOUT)
     assert not writer._verified(g, 1, 2, 4) and writer._verified(g, 0, 0, 2)
     ds = open_dataset("generic", dataset_root)
     assert writer.encode_video(ds.video("a")) == 2  # only the damaged chunk
-    np.testing.assert_array_equal(store_arrays(store)[f"{encoder.hash}/a/H"], store_arrays(reference)[f"{encoder.hash}/a/H"])
+    np.testing.assert_array_equal(store_arrays(store)[f"{encoder.hash}/a/HL"], store_arrays(reference)[f"{encoder.hash}/a/HL"])
 
 
 def test_shard_splits_sorted_videos():

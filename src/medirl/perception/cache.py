@@ -6,7 +6,8 @@ Layout (``CACHE`` is a folder)::
     CACHE/<hash>/                         one encoder config (16 hex digits, see encoder.config_hash);
                                           attrs: groups, channels, grid and the full perception config
     CACHE/<hash>/<video>/                 one video; attrs {"video", "frames", "chunk_frames", "complete"}
-        H, L          [T, C, n, m]  float16 (or float32)   chunks of ``chunk_frames`` frames
+        HL            [T, 2, C, n, m] float16 (or float32): H and L of each frame, zarr chunks of
+                      ``read_chunk`` (8) frames so that reading a short sequence decodes little
         task, lane_change [T] int64, speed_kmh [T] float32 (NaN = unknown), signal [T] bool
         done          [K] uint8, one chunk file per entry: 1 once chunk k's data is written
         crc           [K] uint32: CRC-32 of chunk k's bytes (all arrays), written before ``done``
@@ -67,6 +68,11 @@ class CacheLayout:
 
     chunk_frames: int = 64
     warmup_frames: int = 8
+    read_chunk: int = 8
+
+    def __post_init__(self) -> None:
+        if self.chunk_frames < 1 or self.warmup_frames < 0 or self.read_chunk < 1:
+            raise ValueError(f"cache layout: bad sizes {self}")
 
     def chunks(self, n_frames: int) -> list[tuple[int, int]]:
         return [(s, min(s + self.chunk_frames, n_frames)) for s in range(0, n_frames, self.chunk_frames)]
@@ -121,7 +127,7 @@ class CacheWriter:
         n_chunks = len(self.layout.chunks(n_frames))
         try:
             g = self.group[key] if key in self.group else None
-            if g is not None and (g.attrs.get("frames") != n_frames or g["H"].shape != (n_frames, c, n, m)
+            if g is not None and (g.attrs.get("frames") != n_frames or g["HL"].shape != (n_frames, 2, c, n, m)
                                   or g["done"].shape != (n_chunks,)):
                 raise ValueError("shape mismatch")
         except Exception as exc:  # half-created group of a killed run, or a different video length
@@ -132,8 +138,9 @@ class CacheWriter:
             return g
         g = self.group.create_group(key)
         cf = self.layout.chunk_frames
-        for arr in ("H", "L"):
-            g.create_array(arr, shape=(n_frames, c, n, m), chunks=(cf, c, n, m), dtype=self.dtype, fill_value=0)
+        # write units (chunk_frames) must be whole zarr chunks, or two units would share a chunk file
+        rc = self.layout.read_chunk if cf % self.layout.read_chunk == 0 else cf
+        g.create_array("HL", shape=(n_frames, 2, c, n, m), chunks=(rc, 2, c, n, m), dtype=self.dtype, fill_value=0)
         for arr, dt in _SCALARS.items():
             g.create_array(arr, shape=(n_frames,), chunks=(cf,), dtype=dt, fill_value=0)
         g.create_array("done", shape=(n_chunks,), chunks=(1,), dtype=np.uint8, fill_value=0)
@@ -145,7 +152,7 @@ class CacheWriter:
         try:
             if int(g["done"][k]) != 1:
                 return False
-            data = {a: g[a][start:stop] for a in ("H", "L", *_SCALARS)}
+            data = {a: g[a][start:stop] for a in ("HL", *_SCALARS)}
             return _chunk_crc(data) == int(g["crc"][k])
         except Exception:  # unreadable chunk: not done
             return False
@@ -181,14 +188,13 @@ class CacheWriter:
         first = max(0, start - self.layout.warmup_frames)
         enc.reset()
         bs = enc.config.batch_size
-        parts: dict[str, list[np.ndarray]] = {a: [] for a in ("H", "L", *_SCALARS)}
+        parts: dict[str, list[np.ndarray]] = {a: [] for a in ("HL", *_SCALARS)}
         batch: list[Frame] = []
 
         def flush() -> None:
             stack = enc.encode_frames(batch)
             keep = np.array([f.index >= start for f in batch])
-            parts["H"].append(stack.H.numpy()[keep].astype(self.dtype))
-            parts["L"].append(stack.L.numpy()[keep].astype(self.dtype))
+            parts["HL"].append(np.stack([stack.H.numpy()[keep], stack.L.numpy()[keep]], axis=1).astype(self.dtype))
             for arr, dt in _SCALARS.items():
                 parts[arr].append(getattr(stack, arr).numpy()[keep].astype(dt))
 
@@ -224,7 +230,7 @@ class FeatureCache:
     Decoded chunks of the most recent videos are kept in memory (``max_cached_chunks``).
     """
 
-    def __init__(self, path: str | Path, config_hash: str | None = None, max_cached_chunks: int = 64) -> None:
+    def __init__(self, path: str | Path, config_hash: str | None = None, max_cached_chunks: int = 512) -> None:
         self.path = Path(path)
         root = open_root(self.path, "r")
         hashes = sorted(k for k, _ in root.groups())
@@ -243,7 +249,9 @@ class FeatureCache:
         self.channels = int(attrs["channels"])
         self.grid = tuple(attrs["grid"])
         self._videos: dict[str, zarr.Group] = {}
-        self._chunks: dict[tuple[str, str, int], np.ndarray] = {}
+        self._chunks: dict[tuple[str, int], np.ndarray] = {}
+        self._meta: dict[str, dict[str, np.ndarray]] = {}
+        self._arrays: dict[str, tuple[Any, int, int]] = {}
         self._max = max_cached_chunks
 
     def videos(self) -> list[str]:
@@ -257,6 +265,7 @@ class FeatureCache:
     def _video(self, name: str) -> zarr.Group:
         g = self._videos.get(name)
         if g is None:
+            # opening groups/arrays reads their metadata files: do it once per video
             key = video_key(name)
             if key not in self.group:
                 raise KeyError(f"feature cache {self.path}/{self.hash}: video {name!r} not encoded")
@@ -265,49 +274,91 @@ class FeatureCache:
                 raise KeyError(f"feature cache {self.path}/{self.hash}: video {name!r} only partly encoded "
                                "(rerun medirl encode to finish it)")
             self._videos[name] = g
+            arr = g["HL"]
+            self._arrays[name] = (arr, int(g.attrs["frames"]), int(arr.chunks[0]))
         return g
 
     def n_frames(self, video: str) -> int:
         return int(self._video(video).attrs["frames"])
 
-    def _chunk(self, video: str, g: zarr.Group, arr: str, k: int, cf: int) -> np.ndarray:
-        key = (video, arr, k)
-        hit = self._chunks.get(key)
+    def _scalars(self, video: str, g: zarr.Group) -> dict[str, np.ndarray]:
+        hit = self._meta.get(video)
         if hit is None:
-            hit = np.asarray(g[arr][k * cf:(k + 1) * cf])
-            if len(self._chunks) >= self._max:
-                self._chunks.pop(next(iter(self._chunks)))
-            self._chunks[key] = hit
+            hit = {a: np.asarray(g[a][:]) for a in _SCALARS}
+            self._meta[video] = hit
         return hit
 
-    def _take(self, video: str, g: zarr.Group, arr: str, frames: np.ndarray, cf: int) -> np.ndarray:
-        ks = frames // cf
-        parts = []
-        for k in np.unique(ks):
-            chunk = self._chunk(video, g, arr, int(k), cf)
-            parts.append((np.flatnonzero(ks == k), chunk[frames[ks == k] - k * cf]))
-        first = parts[0][1]
-        out = np.empty((len(frames),) + first.shape[1:], dtype=first.dtype)
-        for idx, values in parts:
-            out[idx] = values
-        return out
+    def _fetch(self, wanted: list[tuple[str, int]]) -> None:
+        """Decode the zarr chunks ``(video, k)`` of ``HL`` not yet in memory, all in one event-loop
+        round trip (one concurrent read per run of consecutive chunks)."""
+        import asyncio
+
+        from zarr.core.sync import sync
+
+        missing = sorted({w for w in wanted if w not in self._chunks})
+        runs: list[tuple[str, int, int]] = []
+        for video, k in missing:
+            if runs and runs[-1][0] == video and runs[-1][2] == k - 1:
+                runs[-1] = (video, runs[-1][1], k)
+            else:
+                runs.append((video, k, k))
+        if not runs:
+            return
+
+        async def load() -> list[Any]:
+            jobs = []
+            for video, k0, k1 in runs:
+                arr, _, rc = self._arrays[video]
+                jobs.append(arr.async_array.getitem((slice(k0 * rc, (k1 + 1) * rc),)))
+            return await asyncio.gather(*jobs)
+
+        for (video, k0, k1), block in zip(runs, sync(load()), strict=True):
+            rc = self._arrays[video][2]
+            block = np.asarray(block)
+            for k in range(k0, k1 + 1):
+                if len(self._chunks) >= self._max:
+                    self._chunks.pop(next(iter(self._chunks)))
+                self._chunks[(video, k)] = block[(k - k0) * rc:(k - k0 + 1) * rc]
 
     def read(self, video: str, frames: Sequence[int] | np.ndarray) -> FeatureStack:
         """The stacks of ``frames`` (0-based indices, any order) of ``video``: ``[B, C, n, m]`` float32."""
-        g = self._video(video)
-        idx = np.asarray(frames, dtype=np.int64).reshape(-1)
-        total = int(g.attrs["frames"])
-        if len(idx) == 0:
-            raise ValueError("FeatureCache.read: no frames requested")
-        if idx.min() < 0 or idx.max() >= total:
-            raise IndexError(f"feature cache: video {video!r} has frames 0..{total - 1}, asked for {idx.min()}..{idx.max()}")
-        cf = int(g.attrs["chunk_frames"])
-        data = {a: self._take(video, g, a, idx, cf) for a in ("H", "L", *_SCALARS)}
+        return self.read_batch([(video, frames)])
+
+    def read_batch(self, items: Sequence[tuple[str, Sequence[int] | np.ndarray]]) -> FeatureStack:
+        """Several ``(video, frames)`` requests (e.g. a batch of sequences) concatenated in order,
+        with every chunk they need read concurrently."""
+        if not items:
+            raise ValueError("FeatureCache.read_batch: no requests")
+        plan = []
+        for video, frames in items:
+            self._video(video)
+            _, total, rc = self._arrays[video]
+            idx = np.asarray(frames, dtype=np.int64).reshape(-1)
+            if len(idx) == 0:
+                raise ValueError(f"FeatureCache.read: no frames requested for video {video!r}")
+            if idx.min() < 0 or idx.max() >= total:
+                raise IndexError(f"feature cache: video {video!r} has frames 0..{total - 1}, "
+                                 f"asked for {idx.min()}..{idx.max()}")
+            plan.append((video, idx, rc))
+        self._fetch([(v, int(k)) for v, idx, rc in plan for k in np.unique(idx // rc)])
+        n = sum(len(idx) for _, idx, _ in plan)
+        shape = (n, self.channels) + tuple(self.grid)
+        h, low = np.empty(shape, dtype=np.float32), np.empty(shape, dtype=np.float32)
+        meta = {a: np.empty(n, dtype=dt) for a, dt in _SCALARS.items()}
+        row = 0
+        for video, idx, rc in plan:
+            for j, f in enumerate(idx):
+                block = self._chunks[(video, int(f) // rc)][int(f) % rc]
+                h[row + j] = block[0]
+                low[row + j] = block[1]
+            scalars = self._scalars(video, self._videos[video])
+            for a in _SCALARS:
+                meta[a][row:row + len(idx)] = scalars[a][idx]
+            row += len(idx)
         return FeatureStack(
-            H=torch.from_numpy(data["H"].astype(np.float32)), L=torch.from_numpy(data["L"].astype(np.float32)),
-            groups=dict(self.groups), task=torch.from_numpy(data["task"]),
-            speed_kmh=torch.from_numpy(data["speed_kmh"]), lane_change=torch.from_numpy(data["lane_change"]),
-            signal=torch.from_numpy(data["signal"]),
+            H=torch.from_numpy(h), L=torch.from_numpy(low), groups=dict(self.groups),
+            task=torch.from_numpy(meta["task"]), speed_kmh=torch.from_numpy(meta["speed_kmh"]),
+            lane_change=torch.from_numpy(meta["lane_change"]), signal=torch.from_numpy(meta["signal"]),
         )
 
     def nbytes_per_frame(self) -> float:
