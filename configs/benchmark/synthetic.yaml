@@ -1,0 +1,34 @@
+# The synthetic world at CI size (runs here in CI: `medirl benchmark --config configs/benchmark/synthetic.yaml --out DIR`).
+# MEDIRL is trained on the train/val videos of a generated synthetic dataset and scored with the
+# baselines on its held-out test videos, per driving task (Table 2 layout) and by weather / time of day.
+name: synthetic
+description: MEDIRL vs baselines on held-out videos of the generated synthetic world (CI size)
+train:
+  - &synthetic
+    name: synthetic
+    generate:
+      videos: 18
+      seed: 0
+      synthetic: {fps: 5.0, duration_s: [4.0, 6.0], drivers: 4}
+test:
+  - <<: *synthetic
+    split: test
+models:
+  - {name: medirl, kind: medirl}
+  - {name: center_bias, kind: baseline, baseline: centre_bias}
+  - {name: mean_map, kind: baseline}
+  - {name: vanishing_point, kind: baseline}
+  - {name: spectral_residual, kind: baseline}
+  - {name: deng_blend, kind: baseline}
+metrics: [CC, sAUC, KLD, NSS, SIM, F_beta, AUC_Judd]
+group_by: [task, weather, time_of_day]
+# short synthetic videos: score every frame with a map (the KL rule keeps few frames of 5 s videos)
+frames: all
+medirl:
+  maps: {sequence_length: 6}
+  train:
+    epochs: 8
+    sampling: all
+    tensorboard: false
+    schedule: {lr_start: 0.002, lr_peak: 0.002, warmup_epochs: 0, decay_factor: 1.0}
+  eval: {bootstrap_samples: 1000}

@@ -1,0 +1,373 @@
+"""Per-frame evaluation of map sources (MEDIRL checkpoints, baselines) on a prepared dataset split.
+
+The ground truth of a frame is what ``medirl data prepare`` wrote for it
+(``PREPARED/maps/<video>.npy`` at ``data.map_size``): the Gaussian fixation map of its
+fixations (``maps.sigma_px``), or the dataset's ground-truth map where it has no fixations.
+Fixations are the frame's own, from ``PREPARED/fixations.csv``, scaled to map pixels.
+Every source's map is resized to the map size (bilinear, :func:`medirl.eval.metrics.resize_to_gt`)
+and scored with :mod:`medirl.eval.metrics`:
+
+* map metrics against the ground-truth map: CC, KLD, SIM, F-beta;
+* fixation metrics against the frame's fixations: NSS, AUC-Judd, AUC-Borji and the exact
+  s-AUC whose negatives are the fixations of every *other* video of the split
+  (:class:`medirl.eval.evaluate.NegativePool`).
+
+Which frames are scored: ``frames="important"`` = the paper's important frames (KL rule,
+``PREPARED/important.csv``), ``"all"`` = every frame with a map. Memory is bounded: one
+video is open at a time, one frame's images and maps are alive, and the MEDIRL predictor
+streams its video (its state is the only thing carried across frames); the result holds a
+few floats per frame and source.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Protocol
+
+import numpy as np
+import pandas as pd
+
+from medirl.data.prepare import scale_points
+from medirl.data.types import Dataset
+from medirl.eval import metrics as M
+from medirl.eval.config import EvalConfig
+from medirl.eval.evaluate import NegativePool
+from medirl.eval.io import FixationTable
+
+log = logging.getLogger(__name__)
+
+#: Per-frame metric columns, in output order.
+FRAME_METRICS: tuple[str, ...] = ("CC", "KLD", "SIM", "F_beta", "NSS", "AUC_Judd", "AUC_Borji", "sAUC")
+#: Identifying columns of a per-frame row.
+ID_COLUMNS: tuple[str, ...] = ("model", "dataset", "video", "frame", "task", "weather", "time_of_day")
+FrameSelection = Literal["important", "all"]
+Progress = Callable[[Iterable[Any]], Iterable[Any]]
+
+
+class MapSource(Protocol):
+    """Something that gives an attention map for each frame of a video, in frame order."""
+
+    name: str
+    needs_image: bool  # whether frame pixels must be decoded for it
+    sequential: bool  # whether it must see every frame of a video in order (a stateful model)
+
+    def start_video(self, video: str, shape: tuple[int, int], fps: float | None) -> None:
+        """A new video starts; maps are wanted at ``shape = (h, w)`` map pixels."""
+
+    def step(self, frame: int, image: np.ndarray | None, wanted: bool) -> np.ndarray | None:
+        """The map of ``frame`` (any size) when ``wanted``; sequential sources see every frame."""
+
+    def end_video(self) -> None:
+        """The current video ended."""
+
+
+@dataclass
+class BaselineSource:
+    """A :mod:`medirl.eval.baselines` map function ``frame [H, W, 3] -> map [H, W]``."""
+
+    name: str
+    function: Callable[[np.ndarray], np.ndarray]
+    needs_image: bool = True
+    sequential: bool = False
+    _shape: tuple[int, int] = (0, 0)
+
+    def start_video(self, video: str, shape: tuple[int, int], fps: float | None) -> None:
+        self._shape = shape
+
+    def step(self, frame: int, image: np.ndarray | None, wanted: bool) -> np.ndarray | None:
+        if not wanted:
+            return None
+        if image is None:
+            if self.needs_image:
+                raise ValueError(f"baseline {self.name!r} needs the frame's pixels, frame {frame} has none")
+            image = np.zeros((*self._shape, 3), np.uint8)
+        return self.function(image)
+
+    def end_video(self) -> None:
+        pass
+
+
+def baseline_source(name: str, label: str | None = None, train_mean: np.ndarray | None = None,
+                    **options: Any) -> BaselineSource:
+    """A baseline of :data:`medirl.eval.baselines.BASELINES` as a map source.
+
+    ``mean_map`` needs ``train_mean``, the training split's mean map; ``centre_bias`` and
+    ``mean_map`` depend only on the frame size, so they skip decoding pixels.
+    """
+    from medirl.eval.baselines import make_baseline
+
+    if name == "mean_map":
+        if train_mean is None:
+            raise ValueError("baseline mean_map needs the training split's mean map")
+        fn = make_baseline(name, maps=[train_mean], shape=tuple(train_mean.shape), **options)
+    else:
+        fn = make_baseline(name, **options)
+    return BaselineSource(label or name, fn, needs_image=name not in ("centre_bias", "mean_map"))
+
+
+class MedirlSource:
+    """A MEDIRL checkpoint run through :class:`medirl.model.predict.Predictor` on cached features.
+
+    The predictor sees every frame of a video in order (the foveated state carries over)
+    and makes maps at map size (its one-patch Gaussian scales with the size; an explicit
+    ``predict.sigma_px`` in frame pixels is scaled to map pixels). With a ``writer``
+    (:class:`medirl.model.predict.PredictionWriter`) the maps, fixations and overlay videos
+    are written as they are made.
+    """
+
+    sequential = True
+
+    def __init__(self, name: str, model: Any, cache: Any, predict: Any, writer: Any = None,
+                 frame_sizes: dict[str, tuple[int, int]] | None = None, read_batch: int = 32) -> None:
+        from medirl.model.predict import Predictor
+
+        self.name = name
+        self.model = model
+        self.cache = cache
+        self.predict = predict
+        self.writer = writer
+        self.needs_image = writer is not None and bool(getattr(predict, "write_video", False))
+        self.frame_sizes = frame_sizes or {}
+        self.read_batch = read_batch
+        self._predictor_cls = Predictor
+        self.frames = 0
+        self.seconds = 0.0
+        self._it: Iterator[Any] | None = None
+        self._video = ""
+        self._fps: float | None = None
+        self._shape = (0, 0)
+
+    def _stacks(self, video: str) -> Iterator[Any]:
+        from medirl.perception.features import FeatureStack
+
+        n = self.cache.n_frames(video)
+        for start in range(0, n, self.read_batch):
+            s = self.cache.read(video, list(range(start, min(n, start + self.read_batch))))
+            for i in range(int(s.H.shape[0])):
+                yield FeatureStack(H=s.H[i], L=s.L[i], groups=s.groups, task=s.task[i], speed_kmh=s.speed_kmh[i],
+                                   lane_change=s.lane_change[i], signal=s.signal[i])
+
+    def start_video(self, video: str, shape: tuple[int, int], fps: float | None) -> None:
+        cfg = self.predict
+        size = self.frame_sizes.get(video)
+        if cfg.sigma_px is not None and size is not None:
+            cfg = cfg.model_copy(update={"sigma_px": cfg.sigma_px * shape[1] / size[1]})
+        self._predictor = self._predictor_cls(self.model, cfg)
+        self._it = self._predictor.predict_video(self._stacks(video), shape)
+        self._video, self._fps, self._shape = video, fps, shape
+
+    def step(self, frame: int, image: np.ndarray | None, wanted: bool) -> np.ndarray | None:
+        import cv2
+
+        assert self._it is not None, "start_video first"
+        pred = next(self._it, None)
+        if pred is None:
+            raise ValueError(f"{self.name}: feature cache has fewer frames of {self._video!r} than frame {frame}")
+        pred.frame = frame
+        if self.writer is not None:
+            img = image
+            if img is not None and img.shape[:2] != self._shape:
+                img = cv2.resize(img, (self._shape[1], self._shape[0]), interpolation=cv2.INTER_AREA)
+            self.writer.write(self._video, pred, img, self._fps)
+        return np.asarray(pred.attention, dtype=np.float64) if wanted else None
+
+    def end_video(self) -> None:
+        self.frames += self._predictor.frames
+        self.seconds += self._predictor.seconds
+        self._it = None
+        if self.writer is not None:
+            self.writer.close_video()
+
+
+@dataclass
+class PreparedSplit:
+    """What the evaluation reads from a prepared folder for one split."""
+
+    prepared: Path
+    split: str
+    videos: list[str]
+    selected: dict[str, list[int]]  # video -> scored frames, sorted
+    fixations: dict[str, dict[int, np.ndarray]]  # video -> frame -> [N, 2] frame pixels
+    shape: tuple[int, int]  # map (h, w)
+    excluded: dict[str, int] = field(default_factory=dict)  # reason -> frames not scored
+
+
+def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "important",
+                        videos: Sequence[str] | None = None,
+                        max_frames_per_video: int | None = None) -> PreparedSplit:
+    """The scored frames and fixations of ``split`` from a ``medirl data prepare`` folder.
+
+    ``max_frames_per_video`` keeps evenly spaced frames of each video's selection (for
+    quick runs; the count left out is reported as ``frame_cap``).
+    """
+    prepared = Path(prepared)
+    splits = json.loads((prepared / "splits.json").read_text())
+    if split not in splits:
+        raise ValueError(f"{prepared / 'splits.json'}: no split {split!r} (has {', '.join(splits)})")
+    names = list(splits[split]) if videos is None else [v for v in videos if v in splits[split]]
+    wanted = set(names)
+    selected: dict[str, list[int]] = {n: [] for n in names}
+    excluded: dict[str, int] = {}
+    path = prepared / "important.csv"
+    with path.open(newline="") as fh:
+        for line, row in enumerate(csv.DictReader(fh), start=2):
+            if row["video"] not in wanted:
+                continue
+            try:
+                has_map = row["map_source"] in ("fixations", "gt")
+                important = int(row["important"]) == 1
+                index = int(row["frame"])
+            except (KeyError, ValueError) as exc:
+                raise ValueError(f"{path}, line {line}: bad row {row}: {exc}") from None
+            if not has_map:
+                excluded[f"no_map ({row['map_source']})"] = excluded.get(f"no_map ({row['map_source']})", 0) + 1
+            elif frames == "important" and not important:
+                excluded["not_important"] = excluded.get("not_important", 0) + 1
+            else:
+                selected[row["video"]].append(index)
+    for name, idx in selected.items():
+        idx.sort()
+        if max_frames_per_video is not None and len(idx) > max_frames_per_video:
+            keep = np.unique(np.linspace(0, len(idx) - 1, max_frames_per_video).round().astype(int))
+            excluded["frame_cap"] = excluded.get("frame_cap", 0) + len(idx) - len(keep)
+            selected[name] = [idx[k] for k in keep]
+    fixations: dict[str, dict[int, list[tuple[float, float]]]] = {n: {} for n in names}
+    fpath = prepared / "fixations.csv"
+    with fpath.open(newline="") as fh:
+        for line, row in enumerate(csv.DictReader(fh), start=2):
+            if row["video"] not in wanted:
+                continue
+            try:
+                fixations[row["video"]].setdefault(int(row["frame"]), []).append((float(row["x"]), float(row["y"])))
+            except (KeyError, ValueError) as exc:
+                raise ValueError(f"{fpath}, line {line}: bad fixation row: {exc}") from None
+    report = json.loads((prepared / "report.json").read_text())
+    shape = (int(report["map_size"][0]), int(report["map_size"][1]))
+    pts = {v: {f: np.asarray(p, dtype=np.float64) for f, p in d.items()} for v, d in fixations.items()}
+    return PreparedSplit(prepared, split, names, selected, pts, shape, excluded)
+
+
+def video_frame_size(dataset: Dataset, video: str) -> tuple[int, int]:
+    """``(H, W)`` pixels of a video's frames (from the loader, else by decoding its first frame)."""
+    v = dataset.video(video)
+    size = getattr(v, "size", None)
+    if size is not None:
+        return int(size[0]), int(size[1])
+    first = next(iter(v.frames()), None)
+    if first is None or first.image is None:
+        raise ValueError(f"video {video!r}: frame size unknown and no frame has pixels")
+    return int(first.image.shape[0]), int(first.image.shape[1])
+
+
+def _map_points(pts: np.ndarray, size: tuple[int, int], shape: tuple[int, int]) -> np.ndarray:
+    p = scale_points(pts, size, shape)
+    # points on the far border belong to the last pixel; anything beyond was not on the frame
+    inside = (p[:, 0] >= 0) & (p[:, 1] >= 0) & (p[:, 0] <= shape[1]) & (p[:, 1] <= shape[0])
+    return p[inside]
+
+
+def negative_pool(split: PreparedSplit, sizes: dict[str, tuple[int, int]]) -> tuple[NegativePool, dict[str, np.ndarray]]:
+    """The s-AUC negative pool of the split (every frame with fixations) and each frame's points in map pixels."""
+    points: dict[str, np.ndarray] = {}
+    video_of: dict[str, str] = {}
+    for video, frames in split.fixations.items():
+        for f, pts in frames.items():
+            p = _map_points(pts, sizes[video], split.shape)
+            if len(p):
+                key = f"{video}/{f}"
+                points[key], video_of[key] = p, video
+    table = FixationTable(points=points, video=video_of, has_video=True)
+    return NegativePool(table, {k: split.shape for k in points}), points
+
+
+def score_frame(pred: np.ndarray, gt: np.ndarray, pts: np.ndarray | None, negative_counts: np.ndarray | None,
+                cfg: EvalConfig) -> dict[str, float]:
+    """Every metric of :data:`FRAME_METRICS` that applies to one frame (map size ``gt.shape``)."""
+    q = M.check_map(gt, "ground-truth map")
+    shape = (int(q.shape[0]), int(q.shape[1]))
+    p = M.resize_to_gt(M.check_map(pred, "predicted map"), shape)
+    out = M.map_metrics(p, q, cfg.f_beta_squared, cfg.f_beta_gt_threshold, validate=False)
+    if pts is not None and len(pts):
+        fx = M.fixation_metrics(p, pts, shape, None, cfg.auc_borji_splits, cfg.seed,
+                                negative_counts=negative_counts, validate=False)
+        out.update(fx)
+    return out
+
+
+@dataclass
+class EvaluationRun:
+    """Per-frame table plus what was left out and timings."""
+
+    frames: pd.DataFrame
+    excluded: dict[str, int]
+    n_videos: int
+    model_seconds: dict[str, float] = field(default_factory=dict)
+
+
+def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[MapSource], dataset_label: str,
+                   config: EvalConfig | None = None, progress: Progress | None = None,
+                   extra_columns: dict[str, Any] | None = None) -> EvaluationRun:
+    """Score every source on every selected frame of ``split``; one row per (source, frame).
+
+    Columns: :data:`ID_COLUMNS`, any ``extra_columns`` (constant, e.g. the training
+    dataset), then the metrics. Frames of a video are decoded once for all sources.
+    """
+    cfg = config or EvalConfig()
+    names = [s.name for s in sources]
+    if len(set(names)) != len(names):
+        raise ValueError(f"map sources need distinct names, got {names}")
+    videos = [v for v in split.videos if split.selected.get(v)]
+    sizes = {v: video_frame_size(dataset, v) for v in split.videos if split.fixations.get(v) or v in videos}
+    pool, points = negative_pool(split, sizes)
+    maps = {v: split.prepared / "maps" / f"{v}.npy" for v in videos}
+    rows: list[dict[str, Any]] = []
+    excluded = dict(split.excluded)
+    need_image = any(s.needs_image for s in sources)
+    sequential = any(s.sequential for s in sources)
+    iterator: Iterable[str] = progress(videos) if progress is not None else videos
+    for video_name in iterator:
+        video = dataset.video(video_name)
+        wanted = split.selected[video_name]
+        wanted_set = set(wanted)
+        gt_maps = np.load(maps[video_name], mmap_mode="r")
+        fps = float(getattr(video, "fps", 0.0) or 0.0) or None
+        for s in sources:
+            s.start_video(video_name, split.shape, fps)
+        indices = list(range(0, wanted[-1] + 1)) if sequential else wanted
+        try:
+            for frame in video.frames(indices, load_image=need_image):
+                is_wanted = frame.index in wanted_set
+                outputs = [(s, s.step(frame.index, frame.image, is_wanted)) for s in sources]
+                if not is_wanted:
+                    continue
+                gt = np.asarray(gt_maps[frame.index], dtype=np.float64)
+                if not gt.sum() > 0:
+                    excluded["empty_map"] = excluded.get("empty_map", 0) + 1
+                    continue
+                key = f"{video_name}/{frame.index}"
+                pts = points.get(key)
+                counts = pool.counts(key, split.shape) if pts is not None and len(pool) else None
+                meta = frame.meta
+                base = {"dataset": dataset_label, "video": video_name, "frame": frame.index,
+                        "task": meta.task or video.meta.task, "weather": meta.weather or video.meta.weather,
+                        "time_of_day": meta.time_of_day or video.meta.time_of_day, **(extra_columns or {})}
+                for s, m in outputs:
+                    assert m is not None
+                    try:
+                        rec = score_frame(m, gt, pts, counts, cfg)
+                    except ValueError as exc:
+                        raise ValueError(f"{s.name} on {dataset_label} video {video_name!r} frame {frame.index}: "
+                                         f"{exc}") from None
+                    rows.append({"model": s.name, **base, **rec})
+        finally:
+            for s in sources:
+                s.end_video()
+    columns = [*ID_COLUMNS, *(extra_columns or {}), *FRAME_METRICS]
+    table = pd.DataFrame(rows, columns=columns)
+    seconds = {s.name: float(getattr(s, "seconds", 0.0)) for s in sources if getattr(s, "seconds", 0.0)}
+    return EvaluationRun(table, excluded, len(videos), seconds)

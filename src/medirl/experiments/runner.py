@@ -1,0 +1,438 @@
+"""``medirl benchmark`` as a library: plan, then run what is missing, reuse what exists.
+
+Work folder (``work_dir``, default ``OUT/work``), every entry keyed by a hash of what
+decides its content, so a second run (or another benchmark sharing the folder) reuses it::
+
+    WORK/datasets/<label>-<hash>/     generated synthetic data (generate spec)
+    WORK/prepared/<label>-<hash>/     medirl data prepare of every video (data, maps, gaze config)
+    WORK/features/<label>-<hash>/     the feature cache of the dataset (keyed inside by encoder hash)
+    WORK/train/<model>-<label>-<hash>/ a MEDIRL training run (medirl.training.train); DONE marks it finished
+
+Output folder::
+
+    OUT/config.yaml, environment.json, git.json   create_run_dir
+    OUT/plan.json                      every step with its key and whether it ran or was reused
+    OUT/<test>/frames.csv              per-frame metrics of every model (medirl.experiments.evaluation)
+    OUT/<test>/predictions/<model>/    MEDIRL maps, fixations.csv and overlay videos
+    OUT/tables/<test>_<grouping>.{csv,json,md,tex}, OUT/tables/cross_dataset.*
+    OUT/benchmark.json                 index of all of the above (read by medirl report)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from medirl.config.base import build_config
+from medirl.config.root import MedirlConfig
+from medirl.config.runs import create_run_dir
+from medirl.experiments.config import BenchmarkConfig, DatasetSpec, ModelSpec
+from medirl.experiments.tables import ResultTable, benchmark_table, cross_dataset_table
+
+log = logging.getLogger(__name__)
+
+DONE = "DONE"
+
+
+def short_hash(data: Any) -> str:
+    """12 hex digits of SHA-256 over canonical JSON."""
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+@dataclass
+class Step:
+    """One unit of work of a benchmark."""
+
+    kind: str  # generate | prepare | encode | train | evaluate
+    target: str
+    path: str
+    status: str  # run | reuse | resume | skip
+    detail: str = ""
+
+
+@dataclass
+class ResolvedDataset:
+    spec: DatasetSpec
+    root: Path
+    identity: dict[str, Any]
+    generated: bool  # whether the runner generates it
+    dataset: Any = None  # the opened IndexedDataset (None until opened)
+    splits: dict[str, int] = field(default_factory=dict)
+
+
+@dataclass
+class BenchmarkResult:
+    out: Path
+    tables: dict[str, ResultTable]
+    frames: dict[str, pd.DataFrame]
+    steps: list[Step]
+    index: dict[str, Any]
+
+
+def variant_config(base: MedirlConfig, model: ModelSpec) -> MedirlConfig:
+    """The medirl config of one MEDIRL variant: the benchmark's section plus the model's ``set``."""
+    return build_config(MedirlConfig, (), model.set, base=base.model_dump(mode="json"))
+
+
+class BenchmarkRunner:
+    """Plans and runs one benchmark config into ``out``."""
+
+    def __init__(self, config: BenchmarkConfig, out: Path, config_dir: Path | None = None,
+                 roots: dict[str, str] | None = None, progress: bool = True) -> None:
+        self.config = config
+        self.out = Path(out)
+        self.config_dir = config_dir
+        self.work = Path(config.work_dir).expanduser() if config.work_dir else self.out / "work"
+        if not self.work.is_absolute() and config_dir is not None and config.work_dir:
+            self.work = Path.cwd() / self.work
+        self.roots = dict(roots or {})
+        self.progress = progress
+        unknown = sorted(set(self.roots) - set(config.dataset_specs()))
+        if unknown:
+            raise ValueError(f"--root for unknown dataset label(s) {', '.join(unknown)}; "
+                             f"the config has {', '.join(config.dataset_specs())}")
+        self.steps: list[Step] = []
+        self._datasets: dict[str, ResolvedDataset] = {}
+
+    # ------------------------------------------------------------------ helpers
+
+    def _bar(self, desc: str, unit: str = "video") -> Callable[[Iterable[Any]], Iterable[Any]]:
+        from tqdm import tqdm
+
+        def wrap(it: Iterable[Any]) -> Iterable[Any]:
+            return tqdm(list(it), desc=desc, unit=unit, disable=not self.progress, leave=False)
+
+        return wrap
+
+    def medirl_models(self) -> list[ModelSpec]:
+        return [m for m in self.config.models if m.kind == "medirl"]
+
+    def resolve(self, spec: DatasetSpec) -> ResolvedDataset:
+        """Root folder and identity of a dataset (generated synthetic data gets a work folder)."""
+        if spec.key in self._datasets:
+            return self._datasets[spec.key]
+        root = spec.resolve_root(self.config_dir, self.roots.get(spec.key))
+        generated = False
+        if spec.generate is not None and (root is None or not (root / "manifest.json").is_file()):
+            if root is None:
+                root = self.work / "datasets" / f"{spec.key}-{short_hash(spec.generate.model_dump(mode='json'))}"
+            generated = not (root / "manifest.json").is_file()
+        assert root is not None
+        data = self.config.medirl.data
+        identity = {"name": spec.name, "root": str(root.resolve()), "options": spec.options,
+                    "split_seed": data.split_seed, "split_rule": data.split_rule}
+        if spec.generate is not None:
+            identity["generate"] = spec.generate.model_dump(mode="json")
+        rd = ResolvedDataset(spec, root, identity, generated)
+        self._datasets[spec.key] = rd
+        return rd
+
+    def open(self, rd: ResolvedDataset) -> Any:
+        """Open (generating first when needed) a resolved dataset."""
+        if rd.dataset is not None:
+            return rd.dataset
+        if rd.generated:
+            from medirl.data.synthetic import generate_dataset
+
+            gen = rd.spec.generate
+            assert gen is not None
+            log.info("generating %d synthetic videos into %s", gen.videos, rd.root)
+            tmp = rd.root.with_name(rd.root.name + ".partial")
+            if tmp.exists():
+                import shutil
+
+                shutil.rmtree(tmp)
+            generate_dataset(tmp, gen.videos, gen.seed, gen.synthetic)
+            tmp.rename(rd.root)
+            rd.generated = False
+        from medirl.data.datasets import open_configured
+
+        rd.dataset = open_configured(self.config.medirl.data, rd.spec.name, rd.root, **rd.spec.options)
+        rd.splits = {s: len(rd.dataset.video_names(s)) for s in ("train", "val", "test")}
+        return rd.dataset
+
+    def prepared_dir(self, rd: ResolvedDataset) -> Path:
+        c = self.config.medirl
+        key = {"dataset": rd.identity, "data": c.data.model_dump(mode="json"), "maps": c.maps.model_dump(mode="json"),
+               "gaze": c.gaze.model_dump(mode="json")}
+        return self.work / "prepared" / f"{rd.spec.key}-{short_hash(key)}"
+
+    def features_dir(self, rd: ResolvedDataset) -> Path:
+        return self.work / "features" / f"{rd.spec.key}-{short_hash(rd.identity)}"
+
+    def train_dir(self, model: ModelSpec, rd: ResolvedDataset) -> Path:
+        cfg = self.train_config(model, rd)
+        key = {"dataset": rd.identity, "config": cfg.model_dump(mode="json")}
+        return self.work / "train" / f"{model.name}-{rd.spec.key}-{short_hash(key)}"
+
+    def train_config(self, model: ModelSpec, rd: ResolvedDataset) -> MedirlConfig:
+        cfg = variant_config(self.config.medirl, model)
+        cfg.data.dataset = rd.spec.name
+        cfg.data.root = str(rd.root)
+        cfg.data.options = dict(rd.spec.options)
+        return cfg
+
+    # ------------------------------------------------------------------ plan
+
+    def plan(self, open_datasets: bool = True) -> list[Step]:
+        """Every step with its folder and whether it would run; opens the datasets (not generated ones)."""
+        steps: list[Step] = []
+        for key, spec in self.config.dataset_specs().items():
+            rd = self.resolve(spec)
+            if rd.generated:
+                steps.append(Step("generate", key, str(rd.root), "run", f"{spec.generate.videos} synthetic videos"
+                                  if spec.generate else ""))
+            elif open_datasets:
+                self.open(rd)
+        for spec in self.config.train:
+            rd = self.resolve(spec)
+            for m in self.medirl_models():
+                if m.checkpoint is not None:
+                    continue
+                path = self.train_dir(m, rd)
+                status = "reuse" if (path / DONE).is_file() else ("resume" if (path / "train_state.safetensors").is_file()
+                                                                 else "run")
+                cfg = self.train_config(m, rd)
+                steps.append(Step("train", f"{m.name} on {key_of(rd)}", str(path), status,
+                                  f"{cfg.train.epochs} epochs, disabled groups {cfg.model.disabled_groups or 'none'}"))
+        for spec in self.config.test:
+            rd = self.resolve(spec)
+            prep = self.prepared_dir(rd)
+            steps.append(Step("prepare", spec.key, str(prep), "reuse" if (prep / DONE).is_file() else "run"))
+            if self.medirl_models():
+                steps.append(Step("encode", f"{spec.key} {spec.split}", str(self.features_dir(rd)), "run",
+                                  "videos already complete in the cache are kept"))
+            n = rd.splits.get(spec.split)
+            steps.append(Step("evaluate", f"{spec.key} {spec.split}", str(self.out / spec.key), "run",
+                              f"{n if n is not None else '?'} videos, {len(self.config.models)} models, "
+                              f"frames={self.config.frames}"))
+        self.steps = steps
+        return steps
+
+    def write_plan(self, steps: list[Step]) -> Path:
+        self.out.mkdir(parents=True, exist_ok=True)
+        data = {"benchmark": self.config.name, "work": str(self.work),
+                "datasets": {k: {"root": str(rd.root), "loader": rd.spec.name, "splits": rd.splits,
+                                 "generated": rd.generated} for k, rd in self._datasets.items()},
+                "steps": [asdict(s) for s in steps]}
+        path = self.out / "plan.json"
+        path.write_text(json.dumps(data, indent=2) + "\n")
+        return path
+
+    # ------------------------------------------------------------------ run
+
+    def _train(self, model: ModelSpec, rd: ResolvedDataset) -> Path:
+        """Train (or reuse / resume) one variant on one dataset; returns the run folder."""
+        from medirl.training.trainer import train
+
+        path = self.train_dir(model, rd)
+        if (path / DONE).is_file():
+            self.steps.append(Step("train", f"{model.name} on {rd.spec.key}", str(path), "reuse"))
+            return path
+        resume = (path / "train_state.safetensors").is_file()
+        self.steps.append(Step("train", f"{model.name} on {rd.spec.key}", str(path), "resume" if resume else "run"))
+        cfg = self.train_config(model, rd)
+        result = train(cfg, self.open(rd), path, cache=self.features_dir(rd), progress=self.progress, resume=resume)
+        (path / DONE).write_text(json.dumps({"epochs": len(result.history), "best_epoch": result.best_epoch}) + "\n")
+        return path
+
+    def _prepare(self, rd: ResolvedDataset) -> Path:
+        from medirl.data.prepare import prepare_dataset
+
+        path = self.prepared_dir(rd)
+        if (path / DONE).is_file():
+            self.steps.append(Step("prepare", rd.spec.key, str(path), "reuse"))
+            return path
+        self.steps.append(Step("prepare", rd.spec.key, str(path), "run"))
+        c = self.config.medirl
+        prepare_dataset(self.open(rd), path, c.data, c.maps, self._bar(f"prepare {rd.spec.key}"), c.gaze)
+        (path / DONE).write_text("ok\n")
+        return path
+
+    def _encode(self, rd: ResolvedDataset, videos: list[str], cfg: MedirlConfig) -> Any:
+        from medirl.training.trainer import prepare_training_cache
+
+        path = self.features_dir(rd)
+        self.steps.append(Step("encode", f"{rd.spec.key} ({len(videos)} videos)", str(path), "run"))
+        return prepare_training_cache(cfg, self.open(rd), path, videos, progress=self.progress)
+
+    def run(self) -> BenchmarkResult:
+        """Run every step of the plan; returns the tables and per-frame results."""
+        from medirl.experiments.evaluation import (
+            MedirlSource,
+            baseline_source,
+            evaluate_split,
+            read_prepared_split,
+            video_frame_size,
+        )
+        from medirl.model.checkpoint import load_checkpoint
+        from medirl.model.predict import PredictionWriter
+
+        cfg = self.config
+        create_run_dir(self.out, cfg, name=f"benchmark {cfg.name}")
+        self.steps = []
+        # 1. training runs: (model, train dataset) -> run folder
+        runs: dict[tuple[str, str], Path] = {}
+        for spec in cfg.train:
+            rd = self.resolve(spec)
+            for m in self.medirl_models():
+                if m.checkpoint is None:
+                    runs[(m.name, spec.key)] = self._train(m, rd)
+        tables: dict[str, ResultTable] = {}
+        all_frames: dict[str, pd.DataFrame] = {}
+        index: dict[str, Any] = {"benchmark": cfg.name, "description": cfg.description, "metrics": cfg.metrics,
+                                 "group_by": cfg.group_by, "frames": cfg.frames,
+                                 "runs": {f"{m}@{d}": str(p) for (m, d), p in runs.items()}, "tests": {}}
+        cross: list[pd.DataFrame] = []
+        for spec in cfg.test:
+            rd = self.resolve(spec)
+            ds = self.open(rd)
+            prepared = self._prepare(rd)
+            split = read_prepared_split(prepared, spec.split, cfg.frames, max_frames_per_video=cfg.max_frames_per_video)
+            if not any(split.selected.values()):
+                raise ValueError(f"test dataset {spec.key!r}: no frames to score in split {spec.split!r} "
+                                 f"(frames={cfg.frames}; excluded: {split.excluded})")
+            train_mean = np.load(prepared / "mean_map_train.npy")
+            if not train_mean.sum() > 0:
+                train_mean = self._fallback_mean(runs)
+            sources: list[Any] = []
+            names: dict[str, tuple[str, str]] = {}  # source name -> (model, train dataset)
+            writers: list[Any] = []
+            cache = None
+            sizes = {v: video_frame_size(ds, v) for v in split.videos if split.selected.get(v)}
+            for m in cfg.models:
+                if m.kind == "baseline":
+                    sources.append(baseline_source(m.baseline or m.name, m.name, train_mean, **m.options))
+                    names[m.name] = (m.name, "")
+                    continue
+                checkpoints = ({"": Path(m.checkpoint)} if m.checkpoint is not None
+                               else {d: runs[(m.name, d)] for d in (s.key for s in cfg.train)})
+                wanted = checkpoints if cfg.cross_dataset else dict([self._in_domain(checkpoints, spec.key)])
+                vcfg = variant_config(cfg.medirl, m)
+                if cache is None:
+                    cache = self._encode(rd, [v for v in split.videos if split.selected.get(v)], vcfg)
+                for train_key, ckpt in wanted.items():
+                    model, card = load_checkpoint(ckpt)
+                    if card.get("encoder_hash") not in (None, cache.hash):
+                        raise ValueError(f"{ckpt}: trained on encoder {card['encoder_hash']}, test features are "
+                                         f"{cache.hash}; the benchmark's perception config must match training")
+                    writer = None
+                    in_domain = train_key == self._in_domain(checkpoints, spec.key)[0]
+                    if cfg.write_predictions and in_domain:
+                        pred_dir = self.out / spec.key / "predictions" / m.name
+                        overlay = set([v for v in split.videos if split.selected.get(v)][:cfg.overlay_videos])
+                        writer = _OverlayWriter(PredictionWriter(pred_dir, vcfg.predict), vcfg.predict, overlay)
+                        writers.append(writer)
+                    sname = m.name if in_domain else f"{m.name}@{train_key}"
+                    sources.append(MedirlSource(sname, model, cache, vcfg.predict, writer, sizes))
+                    names[sname] = (m.name, train_key)
+            self.steps.append(Step("evaluate", f"{spec.key} {spec.split}", str(self.out / spec.key), "run",
+                                   f"{sum(len(v) for v in split.selected.values())} frames x {len(sources)} models"))
+            try:
+                result = evaluate_split(ds, split, sources, spec.key, cfg.medirl.eval,
+                                        self._bar(f"evaluate {spec.key}"))
+            finally:
+                for w in writers:
+                    w.close()
+            frames = result.frames
+            frames["train_dataset"] = frames["model"].map({k: v[1] for k, v in names.items()})
+            frames["variant"] = frames["model"].map({k: v[0] for k, v in names.items()})
+            folder = self.out / spec.key
+            folder.mkdir(parents=True, exist_ok=True)
+            frames.to_csv(folder / "frames.csv", index=False)
+            all_frames[spec.key] = frames
+            main = frames[frames["model"].isin([m.name for m in cfg.models])]
+            test_info: dict[str, Any] = {"frames_csv": str(folder / "frames.csv"), "prepared": str(prepared),
+                                         "root": str(rd.root), "loader": spec.name, "split": spec.split,
+                                         "excluded": result.excluded, "videos": result.n_videos,
+                                         "model_seconds": result.model_seconds, "tables": {},
+                                         "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)
+                                                         for m in self.medirl_models() if cfg.write_predictions}}
+            for g in cfg.group_by:
+                if main[g].isna().all():
+                    log.warning("%s: no frame has a %s; table by %s skipped", spec.key, g, g)
+                    continue
+                stem = f"{spec.key}_{g}"
+                title = f"{cfg.name}: {spec.key} {spec.split} split by {g.replace('_', ' ')} ({cfg.frames} frames)"
+                table = benchmark_table(main, cfg.metrics, g, [m.name for m in cfg.models], title,
+                                        cfg.medirl.eval.bootstrap_samples, cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
+                table.write(self.out / "tables", stem)
+                tables[stem] = table
+                test_info["tables"][g] = str(self.out / "tables" / f"{stem}.json")
+            index["tests"][spec.key] = test_info
+            if cfg.cross_dataset:
+                cross.append(frames[frames["variant"].isin([m.name for m in self.medirl_models()])])
+        if cfg.cross_dataset and cross:
+            both = pd.concat(cross, ignore_index=True)
+            for m in self.medirl_models():
+                sub = both[both["variant"] == m.name].copy()
+                sub["model"] = m.name
+                table = cross_dataset_table(sub, cfg.metrics, m.name, [s.key for s in cfg.train],
+                                            [s.key for s in cfg.test], cfg.medirl.eval.bootstrap_samples,
+                                            cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
+                stem = f"cross_dataset_{m.name}"
+                table.write(self.out / "tables", stem)
+                tables[stem] = table
+                index.setdefault("cross_dataset", {})[m.name] = str(self.out / "tables" / f"{stem}.json")
+        index["steps"] = [asdict(s) for s in self.steps]
+        (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
+        self.write_plan(self.steps)
+        return BenchmarkResult(self.out, tables, all_frames, self.steps, index)
+
+    def _in_domain(self, checkpoints: dict[str, Path], test_key: str) -> tuple[str, Path]:
+        """The checkpoint of the main table: trained on the test dataset itself, else on the first train dataset."""
+        if test_key in checkpoints:
+            return test_key, checkpoints[test_key]
+        first = next(iter(checkpoints))
+        return first, checkpoints[first]
+
+    def _fallback_mean(self, runs: dict[tuple[str, str], Path]) -> np.ndarray:
+        for path in runs.values():
+            m = path / "prepared" / "mean_map_train.npy"
+            if m.is_file():
+                arr = np.load(m)
+                if arr.sum() > 0:
+                    return np.asarray(arr)
+        raise ValueError("mean_map baseline: the test dataset has no train split and no training run has a mean map")
+
+
+def key_of(rd: ResolvedDataset) -> str:
+    return rd.spec.key
+
+
+class _OverlayWriter:
+    """A PredictionWriter that writes overlay videos only for some videos."""
+
+    def __init__(self, writer: Any, predict: Any, overlay: set[str]) -> None:
+        self.writer, self.predict, self.overlay = writer, predict, overlay
+
+    def write(self, video: str, pred: Any, image: Any, fps: float | None) -> None:
+        want = bool(self.predict.write_video) and video in self.overlay
+        if self.writer.config.write_video != want:
+            self.writer.config = self.predict.model_copy(update={"write_video": want})
+        self.writer.write(video, pred, image if want else None, fps)
+
+    def close_video(self) -> None:
+        self.writer.close_video()
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def overall_metrics(table: ResultTable, metrics: Iterable[str]) -> dict[str, dict[str, float]]:
+    """``{model: {metric: overall mean}}`` of a benchmark table (NaN-free: missing metrics are left out)."""
+    out: dict[str, dict[str, float]] = {}
+    for r in table.rows:
+        vals = {m: table.value(r, "overall", m) for m in metrics}
+        out[r] = {m: float(v) for m, v in vals.items() if math.isfinite(v)}
+    return out
