@@ -4,7 +4,7 @@
 
 Frames come from the synthetic world (144x256, rendered in memory), detections are its
 ground-truth boxes. Each stage is timed per frame in video order (the trackers are
-stateful), the median over all frames of the best of ``--repeats`` passes is reported, and
+stateful), the median and mean over all frames of the pass with the best median (of ``--repeats``) are reported, and
 the total is what the encoder spends on this part per frame. Prints a markdown table.
 """
 
@@ -84,16 +84,18 @@ def main() -> None:
     n_frames = sum(len(f) for f, _ in videos)
     passes = [one_pass(videos) for _ in range(args.repeats)]
     print(f"{n_frames} frames of {args.videos} synthetic videos at {cfg.height}x{cfg.width}, grid {GRID[0]}x{GRID[1]}\n")
-    print("| stage | median ms/frame | p90 ms/frame |")
-    print("| --- | ---: | ---: |")
-    total_med = 0.0
+    print("| stage | median ms/frame | mean ms/frame | p90 ms/frame |")
+    print("| --- | ---: | ---: | ---: |")
+    total_med = total_mean = 0.0
     for name in STAGES:
         best = min((p[name] for p in passes), key=statistics.median)
-        med, p90 = statistics.median(best) * 1e3, float(np.percentile(best, 90)) * 1e3
+        med, mean = statistics.median(best) * 1e3, statistics.fmean(best) * 1e3
+        p90 = float(np.percentile(best, 90)) * 1e3
         total_med += med
-        print(f"| `{name}` | {med:.3f} | {p90:.3f} |")
-    print(f"| **sum of medians** | **{total_med:.2f}** | |")
-    print(f"\nframes/s of this part alone (1000 / sum of medians): {1000.0 / total_med:.0f}")
+        total_mean += mean
+        print(f"| `{name}` | {med:.3f} | {mean:.3f} | {p90:.3f} |")
+    print(f"| **sum** | **{total_med:.2f}** | **{total_mean:.2f}** | |")
+    print(f"\nframes/s of this part alone (1000 / sum of means): {1000.0 / total_mean:.0f}")
 
 
 if __name__ == "__main__":
