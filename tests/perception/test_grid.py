@@ -123,3 +123,53 @@ def test_paint_boxes_empty_and_mismatch() -> None:
     assert out.shape == (4, 12, 15) and not out.any()
     with pytest.raises(ValueError, match="2 boxes"):
         paint_boxes(np.zeros((2, 4)), np.zeros(3), (10, 10), (2, 2))
+
+
+def brute_paint(boxes: np.ndarray, vals: np.ndarray, shape: tuple[int, int], grid: tuple[int, int],
+                combine: str, priority: np.ndarray, min_cov: float, soft: bool) -> np.ndarray:
+    """Cell by cell and box by box: clipped overlap area over cell area, then the overlap rule."""
+    h, w = shape
+    n, m = grid
+    out = np.zeros((vals.shape[1], n, m))
+    for i in range(n):
+        for j in range(m):
+            cy0, cy1, cx0, cx1 = i * h / n, (i + 1) * h / n, j * w / m, (j + 1) * w / m
+            hits = []
+            for k, (x0, y0, x1, y1) in enumerate(boxes):
+                x0, x1 = min(max(x0, 0), w), min(max(x1, 0), w)
+                y0, y1 = min(max(y0, 0), h), min(max(y1, 0), h)
+                cov = max(0.0, min(x1, cx1) - max(x0, cx0)) * max(0.0, min(y1, cy1) - max(y0, cy0))
+                cov /= (cy1 - cy0) * (cx1 - cx0)
+                if cov > min_cov:
+                    hits.append((k, vals[k] * (cov if soft else 1.0)))
+            if not hits:
+                continue
+            if combine == "max":
+                out[:, i, j] = np.max([v for _, v in hits], axis=0)
+            elif combine == "sum":
+                out[:, i, j] = np.sum([v for _, v in hits], axis=0)
+            else:
+                best = max(hits, key=lambda kv: (priority[kv[0]], -kv[0]))
+                out[:, i, j] = best[1]
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1), n_boxes=st.integers(0, 5), n=st.integers(1, 6), m=st.integers(1, 7),
+    combine=st.sampled_from(["max", "sum", "priority"]), soft=st.booleans(),
+    min_cov=st.sampled_from([0.0, 0.25, 0.5]),
+)
+def test_paint_boxes_matches_brute_force(seed: int, n_boxes: int, n: int, m: int, combine: str,
+                                         soft: bool, min_cov: float) -> None:
+    rng = np.random.default_rng(seed)
+    shape = (int(rng.integers(5, 40)), int(rng.integers(5, 50)))
+    corners = rng.uniform(-5, 1.2 * max(shape), size=(n_boxes, 2, 2))
+    boxes = np.concatenate([corners.min(1), corners.max(1)], axis=1)  # x0, y0, x1, y1
+    vals = rng.normal(size=(n_boxes, 3))
+    prio = rng.integers(0, 3, n_boxes).astype(float)  # ties exercise the lower-index rule
+    got = paint_boxes(boxes, vals, shape, (n, m), combine=combine, priority=prio,  # type: ignore[arg-type]
+                      min_coverage=min_cov, soft=soft)
+    want = brute_paint(boxes.astype(np.float32).astype(np.float64), vals.astype(np.float32), shape, (n, m),
+                       combine, prio, min_cov, soft)
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
