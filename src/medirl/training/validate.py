@@ -10,6 +10,7 @@ fixations) (:mod:`medirl.eval.metrics`). Reported values are means over frames.
 
 from __future__ import annotations
 
+import copy
 from collections import Counter
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -69,6 +70,9 @@ def validate(model: MedirlModel, data: TrainingData, cache: FeatureCache, sample
     skipped: Counter[str] = Counter()
     frames = 0
     was_training = model.training
+    if next(model.parameters()).device.type != "cpu":
+        # the predictor streams CPU feature stacks; a CPU copy of the (small) model avoids transfers per frame
+        model = copy.deepcopy(model).cpu()
     for sample in samples:
         vt = data.videos[sample.video]
         scale = w / vt.frame_size[1]
