@@ -108,3 +108,28 @@ def test_predict_real_photographs(tmp_path: Path, deng_root: Path) -> None:
     for v in videos:
         m = np.load(tmp_path / "o" / "maps" / v / "0.npy")
         assert float(m.sum(dtype=np.float64)) == pytest.approx(1.0, abs=1e-5)
+
+
+@pytest.mark.slow
+def test_predict_dataset_from_feature_cache(tmp_path: Path) -> None:
+    runner = CliRunner()
+    res = runner.invoke(cli, ["data", "synth", "--out", str(tmp_path / "syn"), "--videos", "1",
+                              "--set", "synthetic.duration_s=[1,1]"])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(cli, ["encode", "--dataset", "synthetic", "--root", str(tmp_path / "syn"),
+                              "--out", str(tmp_path / "cache")])
+    assert res.exit_code == 0, res.output
+    _checkpoint(tmp_path / "run")
+    out = tmp_path / "out"
+    res = runner.invoke(cli, ["predict", "--checkpoint", str(tmp_path / "run"), "--dataset", "synthetic",
+                              "--root", str(tmp_path / "syn"), "--cache", str(tmp_path / "cache"), "--out", str(out),
+                              "--set", "predict.mode=sample", "--set", "predict.fixations_per_frame=1"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "predict.json").read_text())
+    assert summary["cache"] == str(tmp_path / "cache") and summary["frames"] > 1
+    with (out / "fixations.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == summary["frames"]
+    video = rows[0]["video"]
+    assert len(list((out / "maps" / video).glob("*.npy"))) == summary["frames"]
+    assert (out / f"{video}_overlay.mp4").is_file()
