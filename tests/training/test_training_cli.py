@@ -29,9 +29,10 @@ def test_train_cli_encodes_trains_and_writes_the_run(tmp_path: Path) -> None:
     root = make_dataset(tmp_path / "ds", n_videos=4)
     run = tmp_path / "run"
     res = CliRunner().invoke(cli, ["train", "--dataset", "synthetic", "--root", str(root), "--out", str(run),
-                                   "--no-progress", *_sets()])
+                                   "--no-progress", *_sets("train.tensorboard=true")])
     assert res.exit_code == 0, res.output
     assert "trained 2 epochs" in res.output
+    assert any(p.name.startswith("events.out.tfevents") for p in (run / "tb").iterdir())
     for name in ("best.safetensors", "best.json", "last.safetensors", "last.json", "metrics.csv", "config.yaml",
                  "environment.json", "git.json", "train_state.safetensors", "training_data.json"):
         assert (run / name).is_file(), name

@@ -102,3 +102,34 @@ def test_check_losses_names_what_is_missing(tiny_set: TinySet, tmp_path: Path) -
     assert data.samples["train"] == [] and data.report["train:videos_without_samples"] == len(ds.video_names("train"))
     with pytest.raises(ValueError, match="no training sequences"):
         check_losses(data, ["nll", "visitation"])
+
+
+def test_a_dataset_can_mix_scanpath_and_map_only_videos(tiny_set: TinySet, tmp_path: Path) -> None:
+    import json
+
+    from medirl.perception.cache import FeatureCache
+    from medirl.training.steps import StepBuilder
+
+    cfg = tiny_config()
+    ds = open_dataset("synthetic", tiny_set.root)
+    run_prepare(cfg, ds, tmp_path / "prep", ds.video_names("train"))
+    index = json.loads((tmp_path / "prep" / "index.json").read_text())
+    map_only = index["videos"][0]["name"]
+    index["videos"][0]["has_scanpaths"] = False  # as a loader of fixation maps only would report
+    (tmp_path / "prep" / "index.json").write_text(json.dumps(index))
+    data = load_training_data(cfg, ds, tmp_path / "prep", (6, 8))
+    mine = [s for s in data.samples["train"] if s.video == map_only]
+    others = [s for s in data.samples["train"] if s.video != map_only]
+    assert mine and all(s.observer is None for s in mine) and all(s.observer is not None for s in others)
+    for s in mine:
+        for f in s.frames:
+            t = data.target(s.video, f)
+            assert not t.cells
+            if t.grid_map is not None:  # the map's top cells drive the state
+                top = np.argsort(-t.grid_map, kind="stable")[: len(t.teacher)]
+                assert (t.teacher[:, 0] * 8 + t.teacher[:, 1]).tolist() == top.tolist()
+    builder = StepBuilder(data, FeatureCache(tiny_set.cache), cfg.train, 1.0, 14)
+    only_maps = builder.build(mine[:2])
+    assert only_maps.nll_rows.numel() == 0 and only_maps.map_rows.numel() > 0
+    mixed = builder.build([mine[0], others[0]])
+    assert 0 < mixed.nll_rows.numel() and mixed.map_rows.numel() > only_maps.map_rows.numel() / 2
