@@ -7,6 +7,7 @@ separators (``video01/000123``); predictions and ground truth are matched by nam
 from __future__ import annotations
 
 import csv
+import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,13 +25,19 @@ def list_maps(root: Path) -> dict[str, Path]:
     if not root.is_dir():
         raise FileNotFoundError(f"map folder not found: {root}")
     out: dict[str, Path] = {}
-    for path in sorted(root.rglob("*")):
-        if path.suffix.lower() not in MAP_SUFFIXES or not path.is_file():
-            continue
-        name = path.relative_to(root).with_suffix("").as_posix()
-        if name in out:
-            raise ValueError(f"{root}: two maps named {name!r}: {out[name].name} and {path.name}")
-        out[name] = path
+    # os.walk, not Path.rglob: at 10,000s of files pathlib's per-path overhead dominates.
+    for folder, dirs, files in os.walk(root):
+        dirs.sort()
+        rel = os.path.relpath(folder, root)
+        prefix = "" if rel == "." else rel.replace(os.sep, "/") + "/"
+        for fname in sorted(files):
+            stem, ext = os.path.splitext(fname)
+            if ext.lower() not in MAP_SUFFIXES:
+                continue
+            name = prefix + stem
+            if name in out:
+                raise ValueError(f"{root}: two maps named {name!r}: {out[name].name} and {fname}")
+            out[name] = Path(folder, fname)
     return out
 
 
@@ -39,24 +46,13 @@ def read_map(path: Path) -> FloatArray:
     scale-invariant). Grey PNGs of 8 or 16 bit; an RGB PNG only when its channels agree."""
     path = Path(path)
     suffix = path.suffix.lower()
+    if suffix == ".png":
+        return _read_png(path)
     if suffix == ".npy":
         try:
             arr = np.load(path, allow_pickle=False)
         except (OSError, ValueError) as exc:
             raise ValueError(f"{path}: not a readable .npy array ({exc})") from None
-    elif suffix == ".png":
-        import cv2
-
-        arr = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if arr is None:
-            raise ValueError(f"{path}: not a readable PNG")
-        if arr.ndim == 3:
-            if arr.shape[2] == 4:
-                arr = arr[:, :, :3]
-            if not (np.array_equal(arr[:, :, 0], arr[:, :, 1])
-                    and np.array_equal(arr[:, :, 0], arr[:, :, 2])):
-                raise ValueError(f"{path}: colour PNG; a saliency map must be single-channel grey")
-            arr = arr[:, :, 0]
     else:
         raise ValueError(f"{path}: unsupported map format {suffix!r}; use .png or .npy")
     if arr.ndim == 3 and arr.shape[2] == 1:
@@ -66,6 +62,21 @@ def read_map(path: Path) -> FloatArray:
     if not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.complexfloating):
         raise ValueError(f"{path}: map dtype {arr.dtype} is not real-valued")
     return np.asarray(arr, dtype=np.float64)
+
+
+def _read_png(path: Path) -> FloatArray:
+    import cv2
+
+    arr = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)  # uint8 or uint16, as stored
+    if arr is None:
+        raise ValueError(f"{path}: not a readable PNG")
+    if arr.ndim == 3:
+        arr = arr[:, :, :3]  # drop alpha
+        if not (np.array_equal(arr[:, :, 0], arr[:, :, 1])
+                and np.array_equal(arr[:, :, 0], arr[:, :, 2])):
+            raise ValueError(f"{path}: colour PNG; a saliency map must be single-channel grey")
+        arr = arr[:, :, 0]
+    return arr.astype(np.float64)
 
 
 def map_shape(path: Path) -> tuple[int, int]:
