@@ -8,6 +8,9 @@ from __future__ import annotations
 
 # Top-level commands; a nested dict is a group of subcommands.
 COMMANDS: dict[str, str | dict[str, str]] = {
+    "ablate": "medirl.cli.ablate:ablate",
+    "benchmark": "medirl.cli.benchmark:benchmark",
+    "demo": "medirl.cli.demo:demo",
     "encode": "medirl.cli.encode:encode",
     "evaluate": "medirl.cli.evaluate:evaluate",
     "data": {
@@ -23,5 +26,6 @@ COMMANDS: dict[str, str | dict[str, str]] = {
         "show": "medirl.cli.perception_show:show",
     },
     "predict": "medirl.cli.predict:predict",
+    "report": "medirl.cli.report:report",
     "train": "medirl.cli.train:train",
 }

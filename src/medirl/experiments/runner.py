@@ -353,7 +353,8 @@ class BenchmarkRunner:
             all_frames[spec.key] = frames
             main = frames[frames["model"].isin([m.name for m in cfg.models])]
             test_info: dict[str, Any] = {"frames_csv": str(folder / "frames.csv"), "prepared": str(prepared),
-                                         "root": str(rd.root), "loader": spec.name, "split": spec.split,
+                                         "root": str(rd.root), "loader": spec.name, "options": dict(spec.options),
+                                         "split": spec.split,
                                          "excluded": result.excluded, "videos": result.n_videos,
                                          "model_seconds": result.model_seconds, "tables": {},
                                          "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)

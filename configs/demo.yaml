@@ -1,0 +1,33 @@
+# `medirl demo`: the whole pipeline on the embedded synthetic world, offline, in <= 10 minutes on 2 CPU cores.
+# Generate a synthetic dataset, encode it, train MEDIRL (shortened schedule), predict on the held-out
+# test videos and score MEDIRL against the baselines. Override any key with --set, e.g.
+#   medirl demo --out demo --set medirl.train.epochs=4
+name: demo
+description: MEDIRL vs baselines on held-out videos of the synthetic world (medirl demo)
+train:
+  - &synthetic
+    name: synthetic
+    generate:
+      videos: 24
+      seed: 0
+      synthetic: {fps: 5.0, duration_s: [4.0, 6.0], drivers: 4}
+test:
+  - <<: *synthetic
+    split: test
+models:
+  - {name: medirl, kind: medirl}
+  - {name: center_bias, kind: baseline, baseline: centre_bias}
+  - {name: mean_map, kind: baseline}
+  - {name: vanishing_point, kind: baseline}
+  - {name: spectral_residual, kind: baseline}
+metrics: [CC, KLD, sAUC, NSS]
+group_by: [task]
+frames: all
+overlay_videos: 2
+medirl:
+  train:
+    epochs: 10
+    sampling: all
+    tensorboard: false
+    schedule: {lr_start: 0.002, lr_peak: 0.002, warmup_epochs: 0, decay_factor: 1.0}
+  eval: {bootstrap_samples: 1000}

@@ -1,0 +1,435 @@
+"""``medirl report``: one self-contained HTML page of a benchmark run (no network needed to view it).
+
+Everything is inlined: tables as HTML, figures as base64 PNG (matplotlib, Agg), overlay
+clips as base64 animated GIFs (decoded from the predictor's mp4 with OpenCV; a GIF plays
+in every browser, which the MPEG-4 Part 2 mp4 does not). Sections (``<section id=...>``):
+
+``tables``         every table of OUT/benchmark.json (best value per column in bold)
+``by-task``        each metric by group per model (bar charts)
+``learning``       learning curves from each training run's metrics.csv
+``distributions``  fixations per frame and saccade amplitudes, MEDIRL vs human
+``maps``           for chosen frames: frame, human map, MEDIRL map, each baseline's map (paper Fig. 3)
+``scanpaths``      MEDIRL's and the humans' scanpaths drawn on the frame
+``clips``          short overlay clips (heat map and scanpath over the frames)
+
+A small script sets ``data-images`` on ``<body>`` to ``ok`` once every image has loaded
+with a positive natural width (``broken:N`` otherwise) and counts script errors in
+``data-errors``, so a headless browser can check the page (tests/experiments).
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import datetime as _dt
+import html
+import io
+import json
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from medirl.experiments.tables import OVERALL, ResultTable, group_label, metric_label
+
+log = logging.getLogger(__name__)
+
+SECTIONS: tuple[tuple[str, str], ...] = (
+    ("tables", "Tables"), ("by-task", "Metrics by group"), ("learning", "Learning curves"),
+    ("distributions", "Fixation counts and saccade amplitudes"), ("maps", "Attention maps (Fig. 3 layout)"),
+    ("scanpaths", "Scanpaths"), ("clips", "Overlay clips"),
+)
+
+_CSS = """
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222;background:#fff}
+h1{margin-bottom:0}table.results{border-collapse:collapse;margin:1em 0;font-size:13px}
+table.results th,table.results td{border-bottom:1px solid #ccc;padding:3px 7px;text-align:right}
+table.results th[rowspan],table.results tbody th{text-align:left}section{margin-top:2em}
+figure{display:inline-block;margin:0.5em}figcaption{font-size:12px;color:#555}img{max-width:100%}
+.meta{color:#666;font-size:13px}.note{color:#a33;font-size:13px}
+"""
+
+_SCRIPT = """
+<script>
+window.addEventListener('error', function () {
+  document.body.dataset.errors = String(Number(document.body.dataset.errors || 0) + 1);
+});
+window.addEventListener('load', function () {
+  var imgs = Array.prototype.slice.call(document.images);
+  var broken = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); }).length;
+  document.body.dataset.imageCount = String(imgs.length);
+  document.body.dataset.images = broken === 0 ? 'ok' : 'broken:' + broken;
+});
+</script>
+"""
+
+
+def _png(fig: Any) -> str:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def _img(b64: str, alt: str, mime: str = "image/png") -> str:
+    return f'<img alt="{html.escape(alt)}" src="data:{mime};base64,{b64}">'
+
+
+def _figure(b64: str, caption: str, mime: str = "image/png") -> str:
+    return f"<figure>{_img(b64, caption, mime)}<figcaption>{html.escape(caption)}</figcaption></figure>"
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# ---------------------------------------------------------------------------- plots
+
+
+def metric_by_group_figure(table: ResultTable, metric: str) -> str:
+    """Bar chart of one metric: groups on x, one bar per row, CI whiskers (base64 PNG)."""
+    plt = _plt()
+    groups = [g for g in table.groups if g != OVERALL] + ([OVERALL] if OVERALL in table.groups else [])
+    fig, ax = plt.subplots(figsize=(1.6 + 1.2 * len(groups), 3.2))
+    width = 0.8 / max(1, len(table.rows))
+    x = np.arange(len(groups))
+    for i, row in enumerate(table.rows):
+        cells = [table.cells.get((row, g, metric)) for g in groups]
+        mean = [c.mean if c else np.nan for c in cells]
+        # a percentile interval need not contain the mean: whiskers never point inwards
+        err = np.clip(np.array([[c.mean - c.ci_low, c.ci_high - c.mean] if c else [0, 0] for c in cells]).T, 0, None)
+        ax.bar(x + (i - (len(table.rows) - 1) / 2) * width, mean, width, yerr=err, capsize=2, label=row)
+    ax.set_xticks(x, [group_label(g) for g in groups])
+    ax.set_ylabel(metric_label(metric) + (" (lower is better)" if metric == "KLD" else ""))
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(f"{metric_label(metric)} by {table.group_by.replace('_', ' ')}", fontsize=10)
+    return _png(fig)
+
+
+def learning_curve_figure(metrics_csv: Path, title: str) -> str | None:
+    """Training loss / KLD and validation metrics per epoch from a run's metrics.csv."""
+    if not metrics_csv.is_file():
+        return None
+    df = pd.read_csv(metrics_csv)
+    if df.empty:
+        return None
+    plt = _plt()
+    cols = [c for c in df.columns if c.startswith(("train_", "val_")) and df[c].notna().any()]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3))
+    for c in cols:
+        ax = axes[0] if c.startswith("train_") else axes[1]
+        ax.plot(df["epoch"], df[c], marker="o", ms=3, label=c)
+    for ax, name in zip(axes, ("training", "validation"), strict=True):
+        ax.set_xlabel("epoch")
+        ax.set_title(f"{title}: {name}", fontsize=9)
+        if ax.lines:
+            ax.legend(fontsize=7)
+        else:
+            ax.text(0.5, 0.5, f"no {name} metrics (no {'val' if name == 'validation' else 'train'} split frames)",
+                    ha="center", va="center", transform=ax.transAxes, fontsize=8)
+    return _png(fig)
+
+
+def read_scanpaths_human(prepared: Path, videos: set[str]) -> dict[tuple[str, int], dict[str, np.ndarray]]:
+    """(video, frame) -> observer -> ``[K, 2]`` fixations in frame pixels, ordered by onset."""
+    out: dict[tuple[str, int], dict[str, list[tuple[float, float, float]]]] = {}
+    with (prepared / "fixations.csv").open(newline="") as fh:
+        for row in csv.DictReader(fh):
+            if row["video"] not in videos:
+                continue
+            onset = float(row["onset"]) if row["onset"] else float("nan")
+            out.setdefault((row["video"], int(row["frame"])), {}).setdefault(row["observer"], []).append(
+                (onset, float(row["x"]), float(row["y"])))
+    paths: dict[tuple[str, int], dict[str, np.ndarray]] = {}
+    for key, obs in out.items():
+        paths[key] = {o: np.array([(x, y) for _, x, y in sorted(v, key=lambda t: (np.nan_to_num(t[0]),))])
+                      for o, v in obs.items()}
+    return paths
+
+
+def read_scanpaths_model(fixations_csv: Path) -> dict[tuple[str, int], np.ndarray]:
+    """(video, frame) -> ``[K, 2]`` predicted fixations (the predictor's pixels), in order."""
+    out: dict[tuple[str, int], list[tuple[int, float, float]]] = {}
+    with fixations_csv.open(newline="") as fh:
+        for row in csv.DictReader(fh):
+            out.setdefault((row["video"], int(row["frame"])), []).append((int(row["k"]), float(row["x"]), float(row["y"])))
+    return {k: np.array([(x, y) for _, x, y in sorted(v)]) for k, v in out.items()}
+
+
+def _dedupe(points: np.ndarray) -> np.ndarray:
+    """Drop consecutive repeats of a point (one fixation listed on each frame it spans)."""
+    if len(points) < 2:
+        return points
+    keep = np.r_[True, np.any(np.diff(points, axis=0) != 0, axis=1)]
+    return points[keep]
+
+
+def distributions_figure(human_frames: list[np.ndarray], model_frames: list[np.ndarray],
+                         human_paths: list[np.ndarray], model_paths: list[np.ndarray], unit: str) -> str:
+    """Histograms of fixations per frame and of saccade amplitudes, MEDIRL vs human."""
+    from medirl.eval.scanpath import fixation_counts, saccade_amplitudes
+
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3))
+    hc, mc = fixation_counts(human_frames), fixation_counts(model_frames)
+    top = int(max(hc.max(initial=1), mc.max(initial=1)))
+    bins = np.arange(0.5, top + 1.5)
+    axes[0].hist([hc, mc], bins=bins, label=["human (per observer)", "MEDIRL"], density=True)
+    axes[0].set_xlabel("fixations per frame")
+    ha, ma = saccade_amplitudes(human_paths), saccade_amplitudes(model_paths)
+    both = [(a, lab) for a, lab in ((ha, f"human ({ha.size})"), (ma, f"MEDIRL ({ma.size})")) if a.size]
+    if both:
+        axes[1].hist([a for a, _ in both], bins=20, label=[lab for _, lab in both], density=True)
+    axes[1].set_xlabel(f"saccade amplitude ({unit})")
+    for ax in axes:
+        if ax.patches:
+            ax.legend(fontsize=7)
+    return _png(fig)
+
+
+def _map_panel(ax: Any, image: np.ndarray | None, m: np.ndarray | None, title: str) -> None:
+    import cv2
+
+    if m is None:
+        ax.imshow(image)
+    else:
+        h, w = image.shape[:2] if image is not None else m.shape
+        mm = cv2.resize(np.asarray(m, dtype=np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+        if image is not None:
+            ax.imshow((image.astype(np.float32) * 0.45).astype(np.uint8))
+        ax.imshow(mm, cmap="jet", alpha=0.6 if image is not None else 1.0)
+    ax.set_title(title, fontsize=8)
+    ax.axis("off")
+
+
+def maps_figure(image: np.ndarray, human: np.ndarray, maps: dict[str, np.ndarray], caption: str) -> str:
+    plt = _plt()
+    n = 2 + len(maps)
+    fig, axes = plt.subplots(1, n, figsize=(2.2 * n, 1.9))
+    _map_panel(axes[0], image, None, caption)
+    _map_panel(axes[1], image, human, "human")
+    for ax, (name, m) in zip(axes[2:], maps.items(), strict=True):
+        _map_panel(ax, image, m, name)
+    return _png(fig)
+
+
+def scanpath_figure(image: np.ndarray, human: dict[str, np.ndarray], model: np.ndarray, caption: str) -> str:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.5, 2.8))
+    ax.imshow(image)
+    for i, (_, pts) in enumerate(sorted(human.items())):
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color="white", ms=4, lw=1, alpha=0.8, label="human" if i == 0 else None)
+    if len(model):
+        ax.plot(model[:, 0], model[:, 1], "-o", color="yellow", ms=5, lw=1.5, label="MEDIRL")
+        ax.plot(model[:1, 0], model[:1, 1], "s", color="red", ms=6)
+    ax.set_xlim(0, image.shape[1])
+    ax.set_ylim(image.shape[0], 0)
+    ax.axis("off")
+    ax.legend(fontsize=7, loc="lower right")
+    ax.set_title(caption, fontsize=8)
+    return _png(fig)
+
+
+def gif_from_video(path: Path, max_frames: int = 30, max_width: int = 320) -> str | None:
+    """The first ``max_frames`` frames of a video as a base64 animated GIF (None if unreadable)."""
+    import cv2
+    from PIL import Image
+
+    cap = cv2.VideoCapture(str(path))
+    fps = cap.get(cv2.CAP_PROP_FPS) or 10.0
+    frames = []
+    while len(frames) < max_frames:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        if rgb.shape[1] > max_width:
+            rgb = cv2.resize(rgb, (max_width, round(rgb.shape[0] * max_width / rgb.shape[1])),
+                             interpolation=cv2.INTER_AREA)
+        frames.append(Image.fromarray(rgb))
+    cap.release()
+    if not frames:
+        return None
+    buf = io.BytesIO()
+    frames[0].save(buf, format="GIF", save_all=True, append_images=frames[1:], duration=round(1000 / fps), loop=0)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+# ---------------------------------------------------------------------------- page
+
+
+def _choose_frames(frames: pd.DataFrame, model: str, per_group: int, group: str = "task") -> list[tuple[str, int, str]]:
+    """Per group, the frames with the median CC of ``model`` (a typical frame, not the best one)."""
+    sub = frames[frames["model"] == model].dropna(subset=["CC"])
+    out: list[tuple[str, int, str]] = []
+    keys = sub[group].fillna("all") if group in sub else pd.Series("all", index=sub.index)
+    for g, part in sub.groupby(keys, sort=True):
+        part = part.sort_values("CC")
+        mid = len(part) // 2
+        picks = part.iloc[max(0, mid - per_group // 2): max(0, mid - per_group // 2) + per_group]
+        out += [(str(r.video), int(r.frame), str(g)) for r in picks.itertuples()]
+    return out
+
+
+def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Path, frames_per_group: int,
+                        clip_frames: int) -> dict[str, list[str]]:
+    from medirl.data.datasets import open_dataset
+    from medirl.experiments.evaluation import baseline_source
+
+    parts: dict[str, list[str]] = {k: [] for k, _ in SECTIONS}
+    frames = pd.read_csv(info["frames_csv"])
+    prepared = Path(info["prepared"])
+    medirl_names = [m.name for m in bench.models if m.kind == "medirl"]
+    baselines = [m for m in bench.models if m.kind == "baseline"]
+    main = medirl_names[0] if medirl_names else None
+    pred_dir = Path(info["predictions"][main]) if main and main in info.get("predictions", {}) else None
+    try:
+        ds = open_dataset(info["loader"], info["root"], **info.get("options", {}))
+    except (FileNotFoundError, ValueError) as exc:
+        parts["maps"].append(f'<p class="note">{html.escape(name)}: dataset not readable ({html.escape(str(exc))}); '
+                             "no frame figures</p>")
+        return parts
+    chosen = _choose_frames(frames, main or baselines[0].name, frames_per_group)
+    videos = {v for v, _, _ in chosen} | set(frames["video"].astype(str))
+    human = read_scanpaths_human(prepared, videos)
+    model_paths = read_scanpaths_model(pred_dir / "fixations.csv") if pred_dir and (pred_dir / "fixations.csv").is_file() else {}
+    shape = tuple(np.load(prepared / "mean_map_train.npy").shape)
+    # distributions over every scored frame: predicted fixations are in map pixels, human ones in
+    # frame pixels; both are put in map pixels
+    scored = set(zip(frames["video"].astype(str), frames["frame"].astype(int), strict=True))
+    sizes: dict[str, tuple[int, int]] = {}
+
+    def size_of(video: str) -> tuple[int, int]:
+        if video not in sizes:
+            from medirl.experiments.evaluation import video_frame_size
+
+            sizes[video] = video_frame_size(ds, video)
+        return sizes[video]
+
+    # fixations per frame: per observer and frame (human), per frame (MEDIRL); saccades along each
+    # video's whole scanpath (a human fixation spanning frames counts once)
+    h_counts: list[np.ndarray] = []
+    m_counts: list[np.ndarray] = []
+    h_seq: dict[tuple[str, str], list[np.ndarray]] = {}
+    m_seq: dict[str, list[np.ndarray]] = {}
+    for key in sorted(scored):
+        if key in human:
+            fs = size_of(key[0])
+            scale = np.array([shape[1] / fs[1], shape[0] / fs[0]])
+            for obs, p in human[key].items():
+                h_counts.append(p * scale)
+                h_seq.setdefault((key[0], obs), []).append(p * scale)
+        if key in model_paths:
+            m_counts.append(model_paths[key])
+            m_seq.setdefault(key[0], []).append(model_paths[key])
+    h_paths = [_dedupe(np.concatenate(v)) for v in h_seq.values()]
+    m_paths = [np.concatenate(v) for v in m_seq.values()]
+    if h_counts and m_counts:
+        parts["distributions"].append(_figure(
+            distributions_figure(h_counts, m_counts, h_paths, m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
+            f"{name}: {len(h_counts)} human (observer, frame) and {len(m_counts)} MEDIRL frames; saccades along "
+            f"{len(h_paths)} human and {len(m_paths)} MEDIRL video scanpaths"))
+    train_mean = np.load(prepared / "mean_map_train.npy")
+    sources = []
+    for b in baselines:
+        try:
+            sources.append(baseline_source(b.baseline or b.name, b.name, train_mean if train_mean.sum() > 0 else None,
+                                           **b.options))
+        except ValueError as exc:
+            log.warning("report: baseline %s skipped: %s", b.name, exc)
+    for video, index, group in chosen:
+        frame = ds.video(video).frame(index)
+        if frame.image is None:
+            continue
+        image = frame.image
+        gt = np.load(prepared / "maps" / f"{video}.npy", mmap_mode="r")[index]
+        maps: dict[str, np.ndarray] = {}
+        if pred_dir is not None and (pred_dir / "maps" / video / f"{index}.npy").is_file():
+            maps[main or "medirl"] = np.load(pred_dir / "maps" / video / f"{index}.npy")
+        for s in sources:
+            s.start_video(video, shape, None)
+            out = s.step(index, image, True)
+            if out is not None:
+                maps[s.name] = out
+        caption = f"{video} frame {index} ({group_label(group)})"
+        parts["maps"].append(_figure(maps_figure(image, np.asarray(gt), maps, caption), caption))
+        if (video, index) in human or (video, index) in model_paths:
+            fs = image.shape[:2]
+            mp = model_paths.get((video, index), np.zeros((0, 2)))
+            mp = mp * np.array([fs[1] / shape[1], fs[0] / shape[0]]) if len(mp) else mp
+            parts["scanpaths"].append(_figure(scanpath_figure(image, human.get((video, index), {}), mp, caption),
+                                              f"{caption}: MEDIRL (yellow, red square = first) vs human (white)"))
+    if pred_dir is not None:
+        for mp4 in sorted(pred_dir.glob("*_overlay.mp4")):
+            gif = gif_from_video(mp4, clip_frames)
+            if gif is not None:
+                parts["clips"].append(_figure(gif, f"{name}: {mp4.name} (first {clip_frames} frames)", "image/gif"))
+    return parts
+
+
+def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frames: int = 30) -> Path:
+    """Write the HTML report of the benchmark run in ``run_dir`` (its ``benchmark.json``) to ``out``."""
+    from medirl.config.base import build_config
+    from medirl.experiments.config import BenchmarkConfig
+
+    run_dir = Path(run_dir)
+    index_path = run_dir / "benchmark.json"
+    if not index_path.is_file():
+        raise FileNotFoundError(f"{run_dir}: no benchmark.json (run `medirl benchmark` or `medirl demo` into it first)")
+    index = json.loads(index_path.read_text())
+    bench = build_config(BenchmarkConfig, [run_dir / "config.yaml"])
+    git = json.loads((run_dir / "git.json").read_text()) if (run_dir / "git.json").is_file() else {}
+    parts: dict[str, list[str]] = {k: [] for k, _ in SECTIONS}
+    table_paths: list[str] = []
+    for info in index["tests"].values():
+        table_paths += list(info["tables"].values())
+    table_paths += list(index.get("cross_dataset", {}).values())
+    table_paths += list(index.get("extra_tables", {}).values())
+    for path in table_paths:
+        table = ResultTable.from_json(json.loads(Path(path).read_text()))
+        parts["tables"].append(f"<h3>{html.escape(table.title)}</h3>{table.to_html()}")
+        notes = "".join(f'<p class="note">{html.escape(n)}</p>' for n in table.notes)
+        parts["tables"].append(notes)
+        if table.row_label == "Model" and table.group_by == "task" or table.group_by == index.get("ablation_group"):
+            for metric in table.metrics:
+                parts["by-task"].append(_figure(metric_by_group_figure(table, metric), f"{table.title}: {metric}"))
+    for key, path in index.get("runs", {}).items():
+        fig = learning_curve_figure(Path(path) / "metrics.csv", key)
+        if fig is not None:
+            parts["learning"].append(_figure(fig, f"{key}: {Path(path) / 'metrics.csv'}"))
+    for name, info in index["tests"].items():
+        extra = _test_section_parts(name, info, bench, run_dir, frames_per_group, clip_frames)
+        for k, v in extra.items():
+            parts[k] += v
+    body = []
+    for sid, title in SECTIONS:
+        content = "".join(parts[sid]) or f'<p class="note">nothing to show for this run ({html.escape(title.lower())})</p>'
+        body.append(f'<section id="{sid}"><h2>{html.escape(title)}</h2>{content}</section>')
+    created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    page = (
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
+        f"<title>medirl report: {html.escape(index['benchmark'])}</title><style>{_CSS}</style></head><body>"
+        f"<h1>medirl benchmark: {html.escape(index['benchmark'])}</h1>"
+        f"<p class=\"meta\">{html.escape(index.get('description', ''))}<br>run {html.escape(str(run_dir))}, "
+        f"git {html.escape(str(git.get('revision')))}{' (dirty)' if git.get('dirty') else ''}, report {created}; "
+        f"frames scored: {html.escape(index.get('frames', ''))}</p>"
+        + "".join(body) + _SCRIPT + "</body></html>\n"
+    )
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(page)
+    return out
+
+
+def section_ids() -> Sequence[str]:
+    return [sid for sid, _ in SECTIONS]
