@@ -35,7 +35,8 @@ def test_flat_road_prior_monotone_in_row(h: int, frac: float) -> None:
     assert (np.diff(col) >= 0).all()
     assert (col[: int(np.floor(horizon))] == 0).all()  # at and above the horizon: infinitely far
     assert 0.0 <= col.min() and col.max() <= 1.0
-    assert col[-1] > 0.5 * (1 - 1 / max(h - horizon, 1.0))
+    # the bottom pixel's centre row H - 0.5 is half a pixel short of nearness 1
+    assert col[-1] == pytest.approx(max(0.0, 1 - 0.5 / (h - horizon)), abs=1e-6)
 
 
 def test_box_nearness_orders_by_bottom_edge() -> None:

@@ -22,7 +22,7 @@ class LaneConfig(StrictModel):
     vp_gate: float = Field(0.06, gt=0.0, description="a vanishing point moving more than this fraction of width in one frame is rejected")
     vp_smoothing: float = Field(0.7, ge=0.0, lt=1.0, description="weight of the previous vanishing point in its exponential smoothing")
     cluster_tol: float = Field(0.08, gt=0.0, description="segments whose bottom x differ by less than this fraction of width form one line")
-    smoothing: float = Field(0.5, ge=0.0, lt=1.0, description="weight of the previous estimate in the exponential smoothing")
+    smoothing: float = Field(0.35, ge=0.0, lt=1.0, description="weight of the previous estimate in the exponential smoothing")
     jump_tol: float = Field(0.25, gt=0.0, description="a line moving more than this fraction of the lane width is a new line (no smoothing)")
     width_tol: float = Field(0.3, gt=0.0, description="a boundary changing the lane width by more than this fraction is a misfit")
     max_missing: int = Field(10, ge=0, description="frames a side keeps its previous line when not seen")
