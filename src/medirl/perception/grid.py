@@ -29,7 +29,8 @@ def overlap_weights(size: int, cells: int) -> np.ndarray:
     pix = np.arange(size, dtype=np.float64)
     lo = np.maximum(edges[:-1, None], pix[None, :])
     hi = np.minimum(edges[1:, None], pix[None, :] + 1.0)
-    return np.clip(hi - lo, 0.0, None)
+    weights: np.ndarray = np.clip(hi - lo, 0.0, None)
+    return weights
 
 
 def pool_to_grid(image: np.ndarray, grid: tuple[int, int], reduce: Reduce = "mean") -> np.ndarray:
@@ -56,8 +57,8 @@ def pool_to_grid(image: np.ndarray, grid: tuple[int, int], reduce: Reduce = "mea
         out = np.stack([rows[:, :, wc[j] > 0].max(axis=2) for j in range(m)], axis=2)
     else:
         raise ValueError(f"pool_to_grid: reduce must be 'mean' or 'max', got {reduce!r}")
-    out = out.astype(np.float32)
-    return out[0] if squeeze else out
+    pooled: np.ndarray = out.astype(np.float32)
+    return pooled[0] if squeeze else pooled
 
 
 def box_coverage(boxes: np.ndarray, shape: tuple[int, int], grid: tuple[int, int]) -> np.ndarray:
@@ -75,7 +76,8 @@ def box_coverage(boxes: np.ndarray, shape: tuple[int, int], grid: tuple[int, int
     y0, y1 = np.clip(b[:, 1], 0, h), np.clip(b[:, 3], 0, h)
     fy = np.clip(np.minimum(y1[:, None], ye[None, 1:]) - np.maximum(y0[:, None], ye[None, :-1]), 0, None) / ch
     fx = np.clip(np.minimum(x1[:, None], xe[None, 1:]) - np.maximum(x0[:, None], xe[None, :-1]), 0, None) / cw
-    return (fy[:, :, None] * fx[:, None, :]).astype(np.float32)
+    coverage: np.ndarray = (fy[:, :, None] * fx[:, None, :]).astype(np.float32)
+    return coverage
 
 
 def paint_boxes(
@@ -112,7 +114,8 @@ def paint_boxes(
     weight = np.where(covered, cov if soft else 1.0, 0.0).astype(np.float32)
     painted = weight[:, None] * vals[:, :, None, None]  # [N, C, n, m]
     if combine == "sum":
-        return painted.sum(axis=0).astype(np.float32)
+        summed: np.ndarray = painted.sum(axis=0).astype(np.float32)
+        return summed
     if combine == "max":
         # uncovered cells of a box must not win with a negative value: mask them to -inf first
         masked = np.where(covered[:, None], painted, -np.inf)
@@ -128,7 +131,7 @@ def paint_boxes(
         order = np.lexsort((np.arange(len(pr)), -pr))
         ranked = np.where(covered, np.argsort(order)[:, None, None], len(pr))  # rank per cell
         winner = ranked.argmin(axis=0)  # [n, m]
-        any_cov = covered.any(axis=0)
+        any_cov = np.asarray(covered.any(axis=0))
         picked = np.take_along_axis(painted, winner[None, None], axis=0)[0]  # [C, n, m]
         return np.where(any_cov[None], picked, 0.0).astype(np.float32)
     raise ValueError(f"paint_boxes: combine must be 'max', 'sum' or 'priority', got {combine!r}")

@@ -103,7 +103,8 @@ class LaneEstimate:
         y = np.asarray(y, dtype=np.float64)
         xl, xr = self.left.x_at(y), self.right.x_at(y)
         pad = margin * (xr - xl)
-        return (y > self.horizon_y) & (x >= xl - pad) & (x <= xr + pad)
+        inside: np.ndarray = (y > self.horizon_y) & (x >= xl - pad) & (x <= xr + pad)
+        return inside
 
 
 def _default_line(side: int, width: int, height: int, vp: tuple[float, float], lane_width: float) -> LaneLine:
