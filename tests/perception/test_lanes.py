@@ -155,3 +155,14 @@ def test_synthetic_world_lanes_and_lane_change() -> None:
     assert run.lane_change[merging, 0].any()  # the check sees real lane changes
     assert correct[merging].mean() >= 0.9  # inside merging videos only (causal detection lags ~3 frames)
     assert correct[~merging].mean() >= 0.97
+
+
+def test_lane_mask_rescales_to_another_shape() -> None:
+    left = LaneLine.through((28.0, 144.0), (128.0, 60.0))
+    right = LaneLine.through((228.0, 144.0), (128.0, 60.0))
+    est = LaneEstimate(left, right, (128.0, 60.0), 60.0, 0.0, 0, 1.0, 144, 256)
+    big = lane_mask(est, (288, 512), thickness_px=3)
+    y = 240  # row 120 of the estimate's frame, doubled
+    assert big[y, int(2 * float(left.x_at(120.25)))] > 0.9
+    assert big[y, int(2 * float(right.x_at(120.25)))] > 0.9
+    assert big[y, 256] == 0.0 and big.shape == (288, 512)
