@@ -24,6 +24,7 @@ import hashlib
 import json
 import logging
 import math
+import os
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -127,7 +128,9 @@ class BenchmarkRunner:
             if root is None:
                 root = self.work / "datasets" / f"{spec.key}-{short_hash(spec.generate.model_dump(mode='json'))}"
             generated = not (root / "manifest.json").is_file()
-        assert root is not None
+        if root is None:
+            raise FileNotFoundError(f"dataset {spec.key!r} ({spec.name}): no root folder; set ${spec.root_env} "
+                                    f"or give --root {spec.key}=PATH")
         data = self.config.medirl.data
         identity = {"name": spec.name, "root": str(root.resolve()), "options": spec.options,
                     "split_seed": data.split_seed, "split_rule": data.split_rule}
@@ -157,7 +160,16 @@ class BenchmarkRunner:
             rd.generated = False
         from medirl.data.datasets import open_configured
 
-        rd.dataset = open_configured(self.config.medirl.data, rd.spec.name, rd.root, **rd.spec.options)
+        # string options may name environment variables (e.g. EyeCar's frames folder: ${MEDIRL_EYECAR_FRAMES})
+        options = {k: os.path.expandvars(v) if isinstance(v, str) else v for k, v in rd.spec.options.items()}
+        unset = [f"{k}={v}" for k, v in options.items() if isinstance(v, str) and "${" in v]
+        if unset:
+            raise ValueError(f"dataset {rd.spec.key!r}: option(s) {', '.join(unset)} name an unset environment variable")
+        if not rd.root.exists():
+            raise FileNotFoundError(f"dataset {rd.spec.key!r} ({rd.spec.name}): root folder {rd.root} does not exist"
+                                    + (f" (set ${rd.spec.root_env} or --root {rd.spec.key}=PATH)" if rd.spec.root_env
+                                       else f" (--root {rd.spec.key}=PATH)"))
+        rd.dataset = open_configured(self.config.medirl.data, rd.spec.name, rd.root, **options)
         rd.splits = {s: len(rd.dataset.video_names(s)) for s in ("train", "val", "test")}
         return rd.dataset
 
@@ -361,8 +373,7 @@ class BenchmarkRunner:
                                                          for m in self.medirl_models() if cfg.write_predictions}}
             for g in cfg.group_by:
                 if main[g].isna().all():
-                    log.warning("%s: no frame has a %s; table by %s skipped", spec.key, g, g)
-                    continue
+                    log.warning("%s: no frame has a %s; the table by %s has the overall block only", spec.key, g, g)
                 stem = f"{spec.key}_{g}"
                 title = f"{cfg.name}: {spec.key} {spec.split} split by {g.replace('_', ' ')} ({cfg.frames} frames)"
                 table = benchmark_table(main, cfg.metrics, g, [m.name for m in cfg.models], title,

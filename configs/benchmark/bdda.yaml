@@ -1,0 +1,26 @@
+# BDD-A (Xia et al. 2018): the published training/validation/test folders.
+# The paper's protocol (Sec. 5): train on the train split (val for model selection), score the test split on the
+# important frames (KL(frame || video mean) >= 0.89), per driving task, CC / s-AUC / KLD (Table 2), with the
+# paper's training schedule (configs/medirl.yaml defaults: 36 epochs, Adam, warm-up then step decay).
+# Needs your copy of the data: $MEDIRL_BDDA_ROOT, or --root bdda=PATH.
+#   medirl benchmark --config configs/benchmark/bdda.yaml --out runs/bdda [--dry-run]
+# Switches: frames: all (score every frame), medirl.data.split_rule: random, medirl.maps.exclude_irrelevant: true.
+name: bdda
+description: "BDD-A (Xia et al. 2018): the published training/validation/test folders"
+train:
+  - &data
+    name: bdda
+    root_env: MEDIRL_BDDA_ROOT
+    options: {}
+test:
+  - <<: *data
+    split: test
+models:
+  - {name: medirl, kind: medirl}
+  - {name: center_bias, kind: baseline, baseline: centre_bias}
+  - {name: mean_map, kind: baseline}
+  - {name: vanishing_point, kind: baseline}
+  - {name: spectral_residual, kind: baseline}
+metrics: [CC, sAUC, KLD]
+group_by: [task]
+frames: important

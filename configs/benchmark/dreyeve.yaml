@@ -1,0 +1,26 @@
+# DR(eye)VE (Palazzi et al. 2018): runs 1-37 train (10% of them val), 38-74 test, the published split.
+# The paper's protocol (Sec. 5): train on the train split (val for model selection), score the test split on the
+# important frames (KL(frame || video mean) >= 0.89), per driving task, CC / s-AUC / KLD (Table 2), with the
+# paper's training schedule (configs/medirl.yaml defaults: 36 epochs, Adam, warm-up then step decay).
+# Needs your copy of the data: $MEDIRL_DREYEVE_ROOT, or --root dreyeve=PATH.
+#   medirl benchmark --config configs/benchmark/dreyeve.yaml --out runs/dreyeve [--dry-run]
+# Switches: frames: all (score every frame), medirl.data.split_rule: random, medirl.maps.exclude_irrelevant: true.
+name: dreyeve
+description: "DR(eye)VE (Palazzi et al. 2018): runs 1-37 train (10% of them val), 38-74 test, the published split"
+train:
+  - &data
+    name: dreyeve
+    root_env: MEDIRL_DREYEVE_ROOT
+    options: {}
+test:
+  - <<: *data
+    split: test
+models:
+  - {name: medirl, kind: medirl}
+  - {name: center_bias, kind: baseline, baseline: centre_bias}
+  - {name: mean_map, kind: baseline}
+  - {name: vanishing_point, kind: baseline}
+  - {name: spectral_residual, kind: baseline}
+metrics: [CC, sAUC, KLD]
+group_by: [task, weather, time_of_day]
+frames: important
