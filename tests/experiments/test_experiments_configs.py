@@ -7,7 +7,13 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
-from experiments_fixtures import write_bdda, write_dada2000, write_deng2016, write_dreyeve, write_eyecar
+from experiments_fixtures import (
+    write_bdda,
+    write_dada2000,
+    write_deng2016,
+    write_dreyeve,
+    write_eyecar,
+)
 
 from medirl.cli.main import cli as main
 from medirl.config.base import ConfigError
