@@ -160,7 +160,7 @@ class SameConv(nn.Module):
             pw = max((math.ceil(iw / self.stride) - 1) * self.stride + self.k - iw, 0)
             x = F.pad(x, [pw // 2, pw - pw // 2, ph // 2, ph - ph // 2])
             y = F.conv2d(x, self.weight, self.bias, self.stride, 0, 1, self.groups)
-        return F.relu6(y) if self.act else y
+        return F.relu6(y, inplace=True) if self.act else y
 
 
 class _LiteBlock(nn.Module):
