@@ -1,0 +1,88 @@
+"""`medirl benchmark` end to end on a tiny synthetic config: every table, consistent numbers, reuse."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from medirl.cli.main import cli
+from medirl.eval import metrics as M
+from medirl.eval.baselines import centre_bias
+from medirl.experiments.tables import OVERALL, ResultTable, overall_from_groups
+
+pytestmark = pytest.mark.slow
+
+MODELS = ["medirl", "center_bias", "mean_map", "vanishing_point", "spectral_residual"]
+METRICS = ["CC", "sAUC", "KLD", "NSS", "F_beta"]
+
+
+def test_all_tables_written(tiny_run: Path) -> None:
+    for grouping in ("task", "weather", "time_of_day"):
+        for suffix in ("csv", "json", "md", "tex"):
+            assert (tiny_run / "tables" / f"synthetic_{grouping}.{suffix}").is_file()
+        table = ResultTable.from_json(json.loads((tiny_run / "tables" / f"synthetic_{grouping}.json").read_text()))
+        assert table.rows == MODELS and table.metrics == METRICS and table.groups[-1] == OVERALL
+        md = (tiny_run / "tables" / f"synthetic_{grouping}.md").read_text()
+        rows = [line for line in md.splitlines() if line.startswith("| ") and not line.startswith("| Model")]
+        # at least one bold best per column (more only on exact ties)
+        bold = sum(line.count("**") // 2 for line in rows)
+        ties = sum(len(table.best(g, m)) - 1 for g in table.groups for m in METRICS)
+        assert bold == len(table.groups) * len(METRICS) + ties
+    index = json.loads((tiny_run / "benchmark.json").read_text())
+    assert set(index["tests"]["synthetic"]["tables"]) == {"task", "weather", "time_of_day"}
+    assert (tiny_run / "config.yaml").is_file() and (tiny_run / "git.json").is_file()
+
+
+def test_tables_consistent_with_per_frame_values(tiny_run: Path) -> None:
+    frames = pd.read_csv(tiny_run / "synthetic" / "frames.csv")
+    table = ResultTable.from_json(json.loads((tiny_run / "tables" / "synthetic_task.json").read_text()))
+    counts = frames.groupby("model").size()
+    assert counts.nunique() == 1 and set(counts.index) == set(MODELS)  # every model scored on the same frames
+    for model in MODELS:
+        sub = frames[frames.model == model]
+        for metric in METRICS:
+            direct = float(sub[metric].mean())
+            assert table.value(model, OVERALL, metric) == pytest.approx(direct, rel=1e-9)
+            assert overall_from_groups(table, model, metric) == pytest.approx(direct, rel=1e-9)
+            for task, part in sub.groupby("task"):
+                assert table.value(model, str(task), metric) == pytest.approx(float(part[metric].mean()), rel=1e-9)
+    assert frames["CC"].between(-1, 1).all() and frames["sAUC"].between(0, 1).all() and (frames["KLD"] >= 0).all()
+
+
+def test_per_frame_values_recomputed(tiny_run: Path) -> None:
+    """One frame's centre-bias and MEDIRL scores recomputed from the files the benchmark wrote."""
+    frames = pd.read_csv(tiny_run / "synthetic" / "frames.csv")
+    index = json.loads((tiny_run / "benchmark.json").read_text())
+    prepared = Path(index["tests"]["synthetic"]["prepared"])
+    row = frames[frames.model == "center_bias"].iloc[3]
+    gt = np.load(prepared / "maps" / f"{row.video}.npy")[int(row.frame)].astype(np.float64)
+    cb = centre_bias(np.zeros((72, 128, 3)))  # on the 72x128 frame, resized to the 36x64 map by the metric
+    assert M.cc(cb, gt) == pytest.approx(row.CC, rel=1e-9)
+    assert M.kld(cb, gt) == pytest.approx(row.KLD, rel=1e-9)
+    mrow = frames[(frames.model == "medirl") & (frames.video == row.video) & (frames.frame == row.frame)].iloc[0]
+    pred = np.load(tiny_run / "synthetic" / "predictions" / "medirl" / "maps" / row.video / f"{int(row.frame)}.npy")
+    assert pred.shape == gt.shape and pred.sum() == pytest.approx(1.0, rel=1e-4)
+    assert M.cc(pred, gt) == pytest.approx(mrow.CC, abs=1e-5)
+    assert len(list((tiny_run / "synthetic" / "predictions" / "medirl").glob("*_overlay.mp4"))) == 1
+
+
+def test_second_run_reuses_everything(tiny_run: Path, tmp_path: Path) -> None:
+    config = tiny_run.parent / "tiny.yaml"
+    before = (tiny_run / "tables" / "synthetic_task.json").read_text()
+    result = CliRunner().invoke(cli, ["benchmark", "--config", str(config), "--out", str(tiny_run), "--dry-run"])
+    assert result.exit_code == 0, result.output
+    plan = json.loads((tiny_run / "plan.json").read_text())
+    status = {s["kind"]: s["status"] for s in plan["steps"]}
+    assert status["train"] == "reuse" and status["prepare"] == "reuse"
+    # a changed training config is a new run, the data preparation is still reused
+    result = CliRunner().invoke(cli, ["benchmark", "--config", str(config), "--out", str(tiny_run), "--dry-run",
+                                      "--set", "medirl.train.epochs=3"])
+    plan = json.loads((tiny_run / "plan.json").read_text())
+    status = {s["kind"]: s["status"] for s in plan["steps"]}
+    assert status["train"] == "run" and status["prepare"] == "reuse"
+    assert (tiny_run / "tables" / "synthetic_task.json").read_text() == before
