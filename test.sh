@@ -9,5 +9,12 @@ echo "== ruff"
 ruff check .
 echo "== mypy (src/medirl/irl, src/medirl/eval)"
 mypy src/medirl/irl src/medirl/eval
+# The report's browser test (tests/experiments) needs Debian's chromium; install it where we can
+# (root with apt-get, e.g. CI), else that test skips with its reason.
+if ! command -v chromium >/dev/null && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+  echo "== installing chromium (report browser test)"
+  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+    || echo "chromium could not be installed; the browser test will skip"
+fi
 echo "== pytest"
 exec python -m pytest -n 2 "$@"
