@@ -68,7 +68,9 @@ def test_fixation_statistics_by_hand() -> None:
 def test_distribution_distances_match_scipy(u: list[float], v: list[float]) -> None:
     a, b = np.array(u), np.array(v)
     assert S.wasserstein_1d(a, b) == pytest.approx(scipy.stats.wasserstein_distance(a, b), abs=1e-9)
-    assert S.ks_statistic(a, b) == pytest.approx(scipy.stats.ks_2samp(a, b, method="asymp").statistic, abs=1e-12)
+    with np.errstate(divide="ignore"):  # scipy's asymptotic p-value divides by zero for n = 1
+        ref = scipy.stats.ks_2samp(a, b, method="asymp").statistic
+    assert S.ks_statistic(a, b) == pytest.approx(ref, abs=1e-12)
 
 
 def test_compare_scanpaths() -> None:
