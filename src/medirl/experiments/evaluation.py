@@ -195,6 +195,9 @@ class PreparedSplit:
     fixations: dict[str, dict[int, np.ndarray]]  # video -> frame -> [N, 2] frame pixels
     shape: tuple[int, int]  # map (h, w)
     excluded: dict[str, int] = field(default_factory=dict)  # reason -> frames not scored
+    observers: dict[str, dict[int, list[str]]] = field(default_factory=dict)  # video -> frame -> observer per point
+    map_sources: dict[str, dict[int, str]] = field(default_factory=dict)  # video -> frame -> fixations | gt
+    maps_override: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)  # replaced ground-truth maps
 
 
 def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "important",
@@ -212,6 +215,7 @@ def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "im
     names = list(splits[split]) if videos is None else [v for v in videos if v in splits[split]]
     wanted = set(names)
     selected: dict[str, list[int]] = {n: [] for n in names}
+    sources: dict[str, dict[int, str]] = {n: {} for n in names}
     excluded: dict[str, int] = {}
     path = prepared / "important.csv"
     with path.open(newline="") as fh:
@@ -224,6 +228,8 @@ def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "im
                 index = int(row["frame"])
             except (KeyError, ValueError) as exc:
                 raise ValueError(f"{path}, line {line}: bad row {row}: {exc}") from None
+            if has_map:
+                sources[row["video"]][index] = row["map_source"]
             if not has_map:
                 excluded[f"no_map ({row['map_source']})"] = excluded.get(f"no_map ({row['map_source']})", 0) + 1
             elif frames == "important" and not important:
@@ -237,19 +243,100 @@ def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "im
             excluded["frame_cap"] = excluded.get("frame_cap", 0) + len(idx) - len(keep)
             selected[name] = [idx[k] for k in keep]
     fixations: dict[str, dict[int, list[tuple[float, float]]]] = {n: {} for n in names}
+    observers: dict[str, dict[int, list[str]]] = {n: {} for n in names}
     fpath = prepared / "fixations.csv"
     with fpath.open(newline="") as fh:
         for line, row in enumerate(csv.DictReader(fh), start=2):
             if row["video"] not in wanted:
                 continue
             try:
-                fixations[row["video"]].setdefault(int(row["frame"]), []).append((float(row["x"]), float(row["y"])))
+                point = (float(row["x"]), float(row["y"]))
+                fixations[row["video"]].setdefault(int(row["frame"]), []).append(point)
+                observers[row["video"]].setdefault(int(row["frame"]), []).append(row["observer"])
             except (KeyError, ValueError) as exc:
                 raise ValueError(f"{fpath}, line {line}: bad fixation row: {exc}") from None
     report = json.loads((prepared / "report.json").read_text())
     shape = (int(report["map_size"][0]), int(report["map_size"][1]))
     pts = {v: {f: np.asarray(p, dtype=np.float64) for f, p in d.items()} for v, d in fixations.items()}
-    return PreparedSplit(prepared, split, names, selected, pts, shape, excluded)
+    return PreparedSplit(prepared, split, names, selected, pts, shape, excluded, observers, sources)
+
+
+@dataclass(frozen=True)
+class IrrelevantExclusion:
+    """The paper's exclusion of sequences dwelling on irrelevant objects (:mod:`medirl.maps.irrelevant`)."""
+
+    classes: tuple[str, ...]
+    max_fraction: float
+    sigma_px: float  # map pixels, to rebuild the fixation maps from the kept observers
+
+
+def annotation_regions(annotation: dict[str, Any] | None) -> Any:
+    """Labelled boxes of a frame's object annotation (``vehicles`` by ``kind``, ``traffic_lights``,
+    generic ``objects`` with ``label``/``box``); None without an annotation."""
+    from medirl.maps import LabelledRegions
+
+    if not annotation:
+        return None
+    boxes, labels = [], []
+    for v in annotation.get("vehicles", []):
+        boxes.append(v["box"])
+        labels.append(str(v.get("kind", "vehicle")))
+    for t in annotation.get("traffic_lights", []):
+        if "box" in t:
+            boxes.append(t["box"])
+            labels.append("traffic_light")
+    for o in annotation.get("objects", []):
+        boxes.append(o["box"])
+        labels.append(str(o["label"]))
+    return LabelledRegions(np.asarray(boxes, dtype=np.float64).reshape(-1, 4), labels)
+
+
+def exclude_irrelevant(dataset: Dataset, split: PreparedSplit, rule: IrrelevantExclusion) -> PreparedSplit:
+    """``split`` without the observers whose fixations of a video dwell on irrelevant objects.
+
+    Their fixations leave the fixation metrics, and the fixation-derived maps of the scored
+    frames are rebuilt from the kept observers (``maps_override``); ground-truth-map frames
+    keep their map. Needs per-frame object annotations (``meta.extra["annotation"]``);
+    a video without any is an error naming it.
+    """
+    from medirl.maps import exclude_irrelevant_sequences, fixation_map
+
+    excluded = dict(split.excluded)
+    fixations: dict[str, dict[int, np.ndarray]] = {}
+    observers: dict[str, dict[int, list[str]]] = {}
+    overrides: dict[str, dict[int, np.ndarray]] = {}
+    for video in split.videos:
+        regions = {}
+        for frame in dataset.video(video).frames(load_image=False):
+            reg = annotation_regions(frame.meta.extra.get("annotation"))
+            if reg is not None:
+                regions[frame.index] = reg
+        if not regions:
+            raise ValueError(f"video {video!r}: irrelevant-object exclusion needs object annotations, it has none")
+        seqs: dict[str, list[tuple[int, float, float]]] = {}
+        for f, pts in split.fixations.get(video, {}).items():
+            for obs, (x, y) in zip(split.observers[video][f], pts, strict=True):
+                seqs.setdefault(obs, []).append((f, float(x), float(y)))
+        result = exclude_irrelevant_sequences(seqs, regions, rule.classes, rule.max_fraction, stimulus=video)
+        gone = set(seqs) - set(result.kept)
+        if gone:
+            excluded["observers_on_irrelevant_objects"] = excluded.get("observers_on_irrelevant_objects", 0) + len(gone)
+        fixations[video], observers[video] = {}, {}
+        for f, pts in split.fixations.get(video, {}).items():
+            keep = np.array([o not in gone for o in split.observers[video][f]], dtype=bool)
+            if keep.any():
+                fixations[video][f] = pts[keep]
+                observers[video][f] = [o for o, k in zip(split.observers[video][f], keep, strict=True) if k]
+        if gone:
+            size = video_frame_size(dataset, video)
+            for f in split.selected.get(video, []):
+                if split.map_sources.get(video, {}).get(f) == "fixations":
+                    pts = _map_points(fixations[video].get(f, np.zeros((0, 2))), size, split.shape)
+                    overrides.setdefault(video, {})[f] = fixation_map(pts, split.shape, rule.sigma_px)
+    out = PreparedSplit(split.prepared, split.split, split.videos, split.selected, fixations, split.shape, excluded,
+                        observers, split.map_sources)
+    out.maps_override = overrides
+    return out
 
 
 def video_frame_size(dataset: Dataset, video: str) -> tuple[int, int]:
@@ -345,7 +432,8 @@ def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[Map
                 outputs = [(s, s.step(frame.index, frame.image, is_wanted)) for s in sources]
                 if not is_wanted:
                     continue
-                gt = np.asarray(gt_maps[frame.index], dtype=np.float64)
+                override = split.maps_override.get(video_name, {}).get(frame.index)
+                gt = np.asarray(gt_maps[frame.index] if override is None else override, dtype=np.float64)
                 if not gt.sum() > 0:
                     excluded["empty_map"] = excluded.get("empty_map", 0) + 1
                     continue

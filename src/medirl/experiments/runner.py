@@ -311,6 +311,14 @@ class BenchmarkRunner:
             ds = self.open(rd)
             prepared = self._prepare(rd)
             split = read_prepared_split(prepared, spec.split, cfg.frames, max_frames_per_video=cfg.max_frames_per_video)
+            maps_cfg = cfg.medirl.maps
+            if maps_cfg.exclude_irrelevant:
+                from medirl.experiments.evaluation import IrrelevantExclusion, exclude_irrelevant
+
+                if not maps_cfg.irrelevant_classes:
+                    raise ValueError("medirl.maps.exclude_irrelevant needs medirl.maps.irrelevant_classes")
+                split = exclude_irrelevant(ds, split, IrrelevantExclusion(
+                    tuple(maps_cfg.irrelevant_classes), maps_cfg.max_irrelevant_fraction, maps_cfg.sigma_px))
             if not any(split.selected.values()):
                 raise ValueError(f"test dataset {spec.key!r}: no frames to score in split {spec.split!r} "
                                  f"(frames={cfg.frames}; excluded: {split.excluded})")
