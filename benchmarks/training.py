@@ -101,9 +101,9 @@ def run_one(rows: int, cols: int, k: int, steps: int, threads: int) -> dict[str,
     opt = torch.optim.Adam(model.parameters(), lr=1e-4, betas=(0.9, 0.99))
     batch = [samples[i % len(samples)] for i in range(BATCH)]
     before = _rss_mib()
-    times = []
+    times, cpu = [], []
     for i in range(steps + 1):
-        tic = time.perf_counter()
+        tic, ctic = time.perf_counter(), time.process_time()
         st = builder.build(batch)
         parts = batch_loss(model, model, st, cfg.train, BATCH)
         opt.zero_grad(set_to_none=True)
@@ -111,10 +111,11 @@ def run_one(rows: int, cols: int, k: int, steps: int, threads: int) -> dict[str,
         opt.step()
         if i:
             times.append(time.perf_counter() - tic)
+            cpu.append(time.process_time() - ctic)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB -> MiB on Linux
     med = statistics.median(times)
     return {"rows": rows, "cols": cols, "k": k, "horizon": horizon, "decisions": int(st.O.shape[0]),
-            "step_s": med, "seq_per_s": BATCH / med, "peak_mib": peak, "step_mib": max(0.0, peak - before),
+            "step_s": med, "seq_per_s": BATCH / med, "cpu_s": statistics.median(cpu), "peak_mib": peak, "step_mib": max(0.0, peak - before),
             "threads": threads}
 
 
@@ -171,11 +172,12 @@ def main() -> None:
     print(f"Training step, batch {BATCH} sequences x {FRAMES} frames, {results[0]['threads']} threads, "
           f"median of {steps} steps")
     print()
-    print("| grid | fixations/frame | horizon | decisions/batch | s/batch | sequences/s | peak RSS MiB | RSS growth in steps MiB |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| grid | fixations/frame | horizon | decisions/batch | s/batch (wall) | CPU s/batch | sequences/s (wall) "
+          "| peak RSS MiB | RSS growth in steps MiB |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for res in results:
         print(f"| {res['rows']}x{res['cols']} | {res['k']} | {res['horizon']} | {res['decisions']} | "
-              f"{res['step_s']:.3f} | {res['seq_per_s']:.1f} | {res['peak_mib']:.0f} | {res['step_mib']:.0f} |")
+              f"{res['step_s']:.3f} | {res['cpu_s']:.3f} | {res['seq_per_s']:.1f} | {res['peak_mib']:.0f} | {res['step_mib']:.0f} |")
 
 
 if __name__ == "__main__":
