@@ -28,7 +28,6 @@ from medirl.perception.config import PerceptionConfig
 from medirl.perception.detections import VEHICLE_CLASSES, Detections
 from medirl.perception.detectors import KeyframeTracker, box_iou, build_detector, greedy_match
 from medirl.perception.encoder import Encoder
-from medirl.perception.foveation import gaussian_blur
 
 DENG = Path(os.environ.get("MEDIRL_DENG2016_ROOT", Path(__file__).resolve().parents[1].parent / "shared/data/deng2016-dev"))
 
@@ -96,29 +95,14 @@ def main() -> None:
                 enc.encode_images(frames[i:i + cfg.batch_size])
 
     run_all()  # warm-up
+    enc.timings.clear()
     total_ms = median_ms(run_all)
     fps = n_frames / (total_ms / 1000)
 
-    # 2. where the time goes (per frame, same frames)
-    small = [enc.resize(f) for v in videos for f in v]
+    # 2. where the time goes: the encoder's own stage clocks over the same 3 timed passes
+    stage = {name: secs * 1000 / (3 * n_frames) for name, secs in enc.timings.items()}
     raw = [f for v in videos for f in v]
-    stage: dict[str, float] = {}
-    stage["resize to 144x256"] = median_ms(lambda: [enc.resize(f) for f in raw]) / n_frames
-    stage["peripheral blur (L input)"] = median_ms(lambda: [gaussian_blur(s, enc.sigma_px) for s in small]) / n_frames
     det_ms = median_ms(lambda: [enc.detector.detect([f], (144, 256)) for f in raw[:24]]) / 24
-    stage[f"detector (1 in {cfg.keyframe_interval} frames)"] = det_ms / cfg.keyframe_interval
-    x = enc._normalise(small[:8] + [gaussian_blur(s, enc.sigma_px) for s in small[:8]])
-    with torch.inference_mode():
-        stage["backbone (sharp + blurred, batch 16)"] = median_ms(lambda: enc.backbone(x)) / 8
-    from medirl.perception.lanes import LaneTracker
-
-    lanes = LaneTracker(cfg.lanes)
-    stage["lane tracker"] = median_ms(lambda: [lanes.update(s) for s in small[:24]]) / 24
-    tracker = KeyframeTracker(enc.detector, 10 ** 9)  # only the first frame is detected
-    stage["median-flow tracking (per tracked frame)"] = median_ms(
-        lambda: (tracker.reset(), tracker.update_batch(raw[:24], small[:24]))) / 24 - det_ms / 24
-    accounted = sum(stage.values())
-    stage["rest (ROI pooling, painting, brake lights, depth, lead)"] = total_ms / n_frames - accounted
 
     # 3. detection accuracy of the speed tricks against detecting every frame at native input
     ref_det = build_detector(cfg.detector, min_score=cfg.detector_min_score)
@@ -197,9 +181,10 @@ def main() -> None:
     print(f"| same, fresh reader (includes opening each video's metadata once) | {cold_open:.1f} ms | |")
     print(f"| cache bytes per frame ({cfg.cache_dtype}, H + L, {enc.channels} x 12 x 15) | {bytes_per_frame / 1024:.1f} KiB | |")
     print(f"| peak resident memory | {peak_gb:.2f} GB | <= 3 GB |")
-    print("\n| stage | ms/frame |\n| --- | --- |")
+    print("\n| stage (encoder's clocks, same runs) | ms/frame |\n| --- | --- |")
     for name, ms in stage.items():
         print(f"| {name} | {ms:.1f} |")
+    print(f"| (one detector call on a keyframe) | {det_ms:.1f} |")
     print("\nDetection accuracy against detecting every frame at the native 300x300 input "
           "(vehicle boxes, IoU >= 0.5):\n")
     print("| detection schedule | detector + tracking ms/frame | precision | recall | F1 |\n| --- | --- | --- | --- | --- |")

@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -128,6 +129,13 @@ class Encoder:
         self.lanes = LaneTracker(cfg.lanes)
         self.brakes = BrakeLightDetector(cfg.brake_lights)
         self.hash = config_hash(cfg)
+        #: wall seconds spent per stage since construction (for benchmarks)
+        self.timings: dict[str, float] = {}
+
+    def _tick(self, stage: str, start: float) -> float:
+        now = time.perf_counter()
+        self.timings[stage] = self.timings.get(stage, 0.0) + now - start
+        return now
 
     def reset(self) -> None:
         """Start a new video: forget tracked boxes, lanes and brake-light statistics."""
@@ -158,10 +166,13 @@ class Encoder:
             if img is None or img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
                 raise ValueError(f"encode_images: frame {i} must be [H, W, 3] uint8 RGB, got "
                                  f"{None if img is None else (img.shape, img.dtype)}")
+        t0 = time.perf_counter()
         small = [self.resize(img) for img in images]
         blurred = [gaussian_blur(img, self.sigma_px) for img in small]
+        t0 = self._tick("resize + blur", t0)
         keyframes = [self.tracker.is_keyframe(self.tracker.frames_seen + i) for i in range(bsz)]
         dets = self.tracker.update_batch(images, small)
+        t0 = self._tick("detect (keyframes) + track", t0)
 
         # learned part: one backbone forward over the sharp and blurred frames together
         fine = reduce_channels(self.backbone(self._normalise(small + blurred)), cfg.x_channels)  # [2B, Cx, h', w']
@@ -171,6 +182,7 @@ class Encoder:
         learned_near = None
         if self.depth_net is not None:
             learned_near = self.depth_net(self._normalise(small)).float().cpu().numpy()  # [B, h, w]
+        t0 = self._tick("backbone + ROI pooling (+ depth net)", t0)
 
         c = self.channels
         out_h = np.zeros((bsz, c) + self.grid, dtype=np.float32)
@@ -222,6 +234,7 @@ class Encoder:
             speed[b] = np.nan if v is None or not math.isfinite(float(v)) else float(v)
             if keep_extras:
                 extras.append(FrameExtras(det, est, lead, brake, near, keyframes[b]))
+        self._tick("scene geometry + painting", t0)
         return FeatureStack(
             H=torch.from_numpy(out_h), L=torch.from_numpy(out_l), groups=dict(g),
             task=torch.from_numpy(task), speed_kmh=torch.from_numpy(speed),
