@@ -10,7 +10,8 @@ train:
     generate:
       videos: 24
       seed: 0
-      synthetic: {fps: 5.0, duration_s: [4.0, 6.0], drivers: 4}
+      # 15 fps: the encoder's trackers (lead vehicle, brake lights) need it; at 5 fps the lead is rarely found
+      synthetic: {fps: 15.0, duration_s: [2.0, 3.0], drivers: 4}
 test:
   - <<: *synthetic
     split: test
