@@ -25,6 +25,7 @@ import json
 import logging
 import math
 import os
+import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -59,6 +60,7 @@ class Step:
     path: str
     status: str  # run | reuse | resume | skip
     detail: str = ""
+    seconds: float | None = None  # wall time of the step when it ran
 
 
 @dataclass
@@ -155,8 +157,11 @@ class BenchmarkRunner:
                 import shutil
 
                 shutil.rmtree(tmp)
+            tic = time.perf_counter()
             generate_dataset(tmp, gen.videos, gen.seed, gen.synthetic)
             tmp.rename(rd.root)
+            self.steps.append(Step("generate", rd.spec.key, str(rd.root), "run", f"{gen.videos} videos",
+                                   round(time.perf_counter() - tic, 2)))
             rd.generated = False
         from medirl.data.datasets import open_configured
 
@@ -252,9 +257,12 @@ class BenchmarkRunner:
             self.steps.append(Step("train", f"{model.name} on {rd.spec.key}", str(path), "reuse"))
             return path
         resume = (path / "train_state.safetensors").is_file()
-        self.steps.append(Step("train", f"{model.name} on {rd.spec.key}", str(path), "resume" if resume else "run"))
+        step = Step("train", f"{model.name} on {rd.spec.key}", str(path), "resume" if resume else "run")
+        self.steps.append(step)
         cfg = self.train_config(model, rd)
+        tic = time.perf_counter()
         result = train(cfg, self.open(rd), path, cache=self.features_dir(rd), progress=self.progress, resume=resume)
+        step.seconds = round(time.perf_counter() - tic, 2)
         (path / DONE).write_text(json.dumps({"epochs": len(result.history), "best_epoch": result.best_epoch}) + "\n")
         return path
 
@@ -265,9 +273,12 @@ class BenchmarkRunner:
         if (path / DONE).is_file():
             self.steps.append(Step("prepare", rd.spec.key, str(path), "reuse"))
             return path
-        self.steps.append(Step("prepare", rd.spec.key, str(path), "run"))
+        step = Step("prepare", rd.spec.key, str(path), "run")
+        self.steps.append(step)
         c = self.config.medirl
+        tic = time.perf_counter()
         prepare_dataset(self.open(rd), path, c.data, c.maps, self._bar(f"prepare {rd.spec.key}"), c.gaze)
+        step.seconds = round(time.perf_counter() - tic, 2)
         (path / DONE).write_text("ok\n")
         return path
 
@@ -275,8 +286,12 @@ class BenchmarkRunner:
         from medirl.training.trainer import prepare_training_cache
 
         path = self.features_dir(rd)
-        self.steps.append(Step("encode", f"{rd.spec.key} ({len(videos)} videos)", str(path), "run"))
-        return prepare_training_cache(cfg, self.open(rd), path, videos, progress=self.progress)
+        step = Step("encode", f"{rd.spec.key} ({len(videos)} videos)", str(path), "run")
+        self.steps.append(step)
+        tic = time.perf_counter()
+        cache = prepare_training_cache(cfg, self.open(rd), path, videos, progress=self.progress)
+        step.seconds = round(time.perf_counter() - tic, 2)
+        return cache
 
     def run(self) -> BenchmarkResult:
         """Run every step of the plan; returns the tables and per-frame results."""
@@ -356,14 +371,17 @@ class BenchmarkRunner:
                     sname = m.name if in_domain else f"{m.name}@{train_key}"
                     sources.append(MedirlSource(sname, model, cache, vcfg.predict, writer, sizes))
                     names[sname] = (m.name, train_key)
-            self.steps.append(Step("evaluate", f"{spec.key} {spec.split}", str(self.out / spec.key), "run",
-                                   f"{sum(len(v) for v in split.selected.values())} frames x {len(sources)} models"))
+            step = Step("evaluate", f"{spec.key} {spec.split}", str(self.out / spec.key), "run",
+                        f"{sum(len(v) for v in split.selected.values())} frames x {len(sources)} models")
+            self.steps.append(step)
+            tic = time.perf_counter()
             try:
                 result = evaluate_split(ds, split, sources, spec.key, cfg.medirl.eval,
                                         self._bar(f"evaluate {spec.key}"))
             finally:
                 for w in writers:
                     w.close()
+            step.seconds = round(time.perf_counter() - tic, 2)
             frames = result.frames
             frames["train_dataset"] = frames["model"].map({k: v[1] for k, v in names.items()})
             frames["variant"] = frames["model"].map({k: v[0] for k, v in names.items()})
