@@ -200,6 +200,24 @@ class PreparedSplit:
     maps_override: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)  # replaced ground-truth maps
 
 
+def _csv_rows(path: Path, videos: set[str], numeric: Sequence[str]) -> Iterator[dict[str, str]]:
+    """Rows of a prepared CSV whose ``video`` is in ``videos``; a row whose ``numeric`` fields (but
+    ``map_source``/``observer``) do not parse is an error naming the file and line."""
+    with path.open(newline="") as fh:
+        for line, row in enumerate(csv.DictReader(fh), start=2):
+            if row.get("video") not in videos:
+                continue
+            try:
+                for key in numeric:
+                    if key not in ("map_source", "observer"):
+                        float(row[key])
+                    elif row[key] is None:
+                        raise KeyError(key)
+            except (KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f"{path}, line {line}: bad row {row}: {exc}") from None
+            yield row
+
+
 def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "important",
                         videos: Sequence[str] | None = None,
                         max_frames_per_video: int | None = None) -> PreparedSplit:
@@ -217,25 +235,17 @@ def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "im
     selected: dict[str, list[int]] = {n: [] for n in names}
     sources: dict[str, dict[int, str]] = {n: {} for n in names}
     excluded: dict[str, int] = {}
-    path = prepared / "important.csv"
-    with path.open(newline="") as fh:
-        for line, row in enumerate(csv.DictReader(fh), start=2):
-            if row["video"] not in wanted:
-                continue
-            try:
-                has_map = row["map_source"] in ("fixations", "gt")
-                important = int(row["important"]) == 1
-                index = int(row["frame"])
-            except (KeyError, ValueError) as exc:
-                raise ValueError(f"{path}, line {line}: bad row {row}: {exc}") from None
-            if has_map:
-                sources[row["video"]][index] = row["map_source"]
-            if not has_map:
-                excluded[f"no_map ({row['map_source']})"] = excluded.get(f"no_map ({row['map_source']})", 0) + 1
-            elif frames == "important" and not important:
-                excluded["not_important"] = excluded.get("not_important", 0) + 1
-            else:
-                selected[row["video"]].append(index)
+    for row in _csv_rows(prepared / "important.csv", wanted, ("frame", "map_source", "important")):
+        has_map = row["map_source"] in ("fixations", "gt")
+        index = int(row["frame"])
+        if has_map:
+            sources[row["video"]][index] = row["map_source"]
+        if not has_map:
+            excluded[f"no_map ({row['map_source']})"] = excluded.get(f"no_map ({row['map_source']})", 0) + 1
+        elif frames == "important" and int(row["important"]) != 1:
+            excluded["not_important"] = excluded.get("not_important", 0) + 1
+        else:
+            selected[row["video"]].append(index)
     for name, idx in selected.items():
         idx.sort()
         if max_frames_per_video is not None and len(idx) > max_frames_per_video:
@@ -244,17 +254,9 @@ def read_prepared_split(prepared: Path, split: str, frames: FrameSelection = "im
             selected[name] = [idx[k] for k in keep]
     fixations: dict[str, dict[int, list[tuple[float, float]]]] = {n: {} for n in names}
     observers: dict[str, dict[int, list[str]]] = {n: {} for n in names}
-    fpath = prepared / "fixations.csv"
-    with fpath.open(newline="") as fh:
-        for line, row in enumerate(csv.DictReader(fh), start=2):
-            if row["video"] not in wanted:
-                continue
-            try:
-                point = (float(row["x"]), float(row["y"]))
-                fixations[row["video"]].setdefault(int(row["frame"]), []).append(point)
-                observers[row["video"]].setdefault(int(row["frame"]), []).append(row["observer"])
-            except (KeyError, ValueError) as exc:
-                raise ValueError(f"{fpath}, line {line}: bad fixation row: {exc}") from None
+    for row in _csv_rows(prepared / "fixations.csv", wanted, ("frame", "x", "y", "observer")):
+        fixations[row["video"]].setdefault(int(row["frame"]), []).append((float(row["x"]), float(row["y"])))
+        observers[row["video"]].setdefault(int(row["frame"]), []).append(row["observer"])
     report = json.loads((prepared / "report.json").read_text())
     shape = (int(report["map_size"][0]), int(report["map_size"][1]))
     pts = {v: {f: np.asarray(p, dtype=np.float64) for f, p in d.items()} for v, d in fixations.items()}
