@@ -86,3 +86,56 @@ def test_second_run_reuses_everything(tiny_run: Path, tmp_path: Path) -> None:
     status = {s["kind"]: s["status"] for s in plan["steps"]}
     assert status["train"] == "run" and status["prepare"] == "reuse"
     assert (tiny_run / "tables" / "synthetic_task.json").read_text() == before
+
+
+CROSS = """
+name: cross
+train:
+  - &a
+    name: synthetic
+    label: world_a
+    generate: {videos: 4, seed: 1, synthetic: {height: 72, width: 128, fps: 5.0, duration_s: [1.6, 2.0], drivers: 2,
+                                                split: [0.5, 0.0, 0.5]}}
+  - &b
+    name: synthetic
+    label: world_b
+    generate: {videos: 4, seed: 2, synthetic: {height: 72, width: 128, fps: 5.0, duration_s: [1.6, 2.0], drivers: 2,
+                                                split: [0.5, 0.0, 0.5], night_prob: 1.0}}
+test: [*a, *b]
+models:
+  - {name: medirl, kind: medirl}
+  - {name: center_bias, kind: baseline, baseline: centre_bias}
+metrics: [CC, KLD]
+frames: all
+cross_dataset: true
+write_predictions: false
+medirl:
+  perception: {input_height: 72, input_width: 128, grid_rows: 6, grid_cols: 8, x_channels: 8}
+  data: {map_size: [36, 64]}
+  irl: {horizon: 14}
+  model: {conv_channels: [16, 12, 8, 8]}
+  maps: {sequence_length: 3}
+  train: {epochs: 1, sampling: all, batch_sequences: 4, tensorboard: false, threads: 1, val_map_size: [36, 64]}
+  eval: {bootstrap_samples: 50, auc_borji_splits: 5}
+"""
+
+
+def test_cross_dataset_matrix(tmp_path: Path) -> None:
+    from experiments_helpers import write_tiny_config
+
+    config = write_tiny_config(tmp_path, CROSS)
+    result = CliRunner().invoke(cli, ["benchmark", "--config", str(config), "--out", str(tmp_path / "out"),
+                                      "--no-progress"])
+    assert result.exit_code == 0, result.output
+    table = ResultTable.from_json(json.loads((tmp_path / "out" / "tables" / "cross_dataset_medirl.json").read_text()))
+    assert table.rows == ["world_a", "world_b"] and table.groups == ["world_a", "world_b"]
+    for test in ("world_a", "world_b"):
+        frames = pd.read_csv(tmp_path / "out" / test / "frames.csv")
+        assert set(frames.model) == {"medirl", "center_bias", f"medirl@{'world_b' if test == 'world_a' else 'world_a'}"}
+        for train in ("world_a", "world_b"):
+            sub = frames[(frames.variant == "medirl") & (frames.train_dataset == train)]
+            assert table.value(train, test, "CC") == pytest.approx(float(sub.CC.mean()), rel=1e-9)
+        # the per-dataset table's medirl row is the in-domain model
+        main = ResultTable.from_json(json.loads((tmp_path / "out" / "tables" / f"{test}_task.json").read_text()))
+        assert main.rows == ["medirl", "center_bias"]
+        assert main.value("medirl", OVERALL, "CC") == pytest.approx(table.value(test, test, "CC"), rel=1e-9)
