@@ -155,6 +155,7 @@ def test_maskrcnn_random_weights_and_missing_file(tmp_path, monkeypatch, rng):
     det = build_detector("maskrcnn_resnet50_fpn", pretrained=False, min_score=0.0)
     det.model.transform.min_size = (256,)
     det.model.transform.max_size = 448
+    det.model.roi_heads.detections_per_img = 5
     img = rng.integers(0, 255, size=(180, 320, 3), dtype=np.uint8)
     out = det.detect([img, img], (144, 256))
     assert len(out) == 2
