@@ -226,13 +226,19 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
 
     tc = config.train
     state_path = out / STATE_NAME
+    problem: tuple[str, str] | None = None
     if info.is_main:
         if resume and not state_path.is_file():
-            raise FileNotFoundError(f"--resume: no training state at {state_path}")
-        if not resume and state_path.is_file():
-            raise FileExistsError(f"{out} already holds a training run ({STATE_NAME}); resume it or use a new folder")
-        create_run_dir(out, config, name="train")
-    barrier(info)
+            problem = ("FileNotFoundError", f"--resume: no training state at {state_path}")
+        elif not resume and state_path.is_file():
+            problem = ("FileExistsError", f"{out} already holds a training run ({STATE_NAME}); resume it or use a "
+                       "new folder")
+        else:
+            create_run_dir(out, config, name="train")
+    # every rank raises the same error instead of waiting for rank 0 at the next collective
+    problem = broadcast_object(problem, info)
+    if problem is not None:
+        raise (FileNotFoundError if problem[0] == "FileNotFoundError" else FileExistsError)(problem[1])
     _set_threads(config, info)
     videos = training_videos(dataset)
     cache_path = cache if cache is not None else out / "features"
