@@ -184,7 +184,8 @@ def distributions_figure(human_frames: list[np.ndarray], model_frames: list[np.n
     hc, mc = fixation_counts(human_frames), fixation_counts(model_frames)
     top = int(max(hc.max(initial=1), mc.max(initial=1)))
     bins = np.arange(0.5, top + 1.5)
-    axes[0].hist([hc, mc], bins=bins, label=["human (per observer)", "MEDIRL"], density=True)
+    counts = [(c, lab) for c, lab in ((hc, "human (per observer)"), (mc, "MEDIRL")) if c.size]
+    axes[0].hist([c for c, _ in counts], bins=bins, label=[lab for _, lab in counts], density=True)
     axes[0].set_xlabel("fixations per frame")
     ha, ma = saccade_amplitudes(human_paths), saccade_amplitudes(model_paths)
     both = [(a, lab) for a, lab in ((ha, f"human ({ha.size})"), (ma, f"MEDIRL ({ma.size})")) if a.size]
@@ -302,6 +303,12 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
     chosen = _choose_frames(frames, main or baselines[0].name, frames_per_group)
     videos = {v for v, _, _ in chosen} | set(frames["video"].astype(str))
     human = read_scanpaths_human(prepared, videos)
+    if not all(ds.video(v).has_scanpaths for v in sorted(videos)[:3]):
+        # map-only data (BDD-A, DADA-2000, Deng 2016): fixation order is unknown, so there are
+        # no human scanpaths to count or draw
+        parts["distributions"].append(f'<p class="note">{html.escape(name)}: map-only data, fixation order unknown; '
+                                      "no human scanpath statistics</p>")
+        human = {}
     model_paths = read_scanpaths_model(pred_dir / "fixations.csv") if pred_dir and (pred_dir / "fixations.csv").is_file() else {}
     shape = tuple(np.load(prepared / "mean_map_train.npy").shape)
     # distributions over every scored frame: predicted fixations are in map pixels, human ones in
@@ -334,6 +341,10 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
             m_seq.setdefault(key[0], []).append(model_paths[key])
     h_paths = [_dedupe(np.concatenate(v)) for v in h_seq.values()]
     m_paths = [np.concatenate(v) for v in m_seq.values()]
+    if m_counts and not h_counts:
+        parts["distributions"].append(_figure(
+            distributions_figure([], m_counts, [], m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
+            f"{name}: {len(m_counts)} MEDIRL frames (no human scanpaths)"))
     if h_counts and m_counts:
         parts["distributions"].append(_figure(
             distributions_figure(h_counts, m_counts, h_paths, m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
