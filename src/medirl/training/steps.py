@@ -29,6 +29,7 @@ from medirl.irl.mdp import STAY
 from medirl.model.medirl import MedirlModel, normalise_stays, stays_matching_loss
 from medirl.model.state import fovea_masks, update_state
 from medirl.perception.cache import FeatureCache
+from medirl.perception.features import FeatureStack
 from medirl.training.config import TrainConfig
 from medirl.training.data import Sample, TrainingData
 
@@ -88,6 +89,21 @@ class StepBuilder:
             self._trajectories[key] = saccade_trajectory(self.mdp, here, goal)
         return self._trajectories[key]
 
+    def _read(self, samples: Sequence[Sample]) -> list[FeatureStack]:
+        """The feature stacks of ``samples``, in one concurrent batch read where the cache offers one."""
+        read_batch = getattr(self.cache, "read_batch", None)
+        if read_batch is None or not samples:
+            return [self.cache.read(s.video, list(s.frames)) for s in samples]
+        whole = read_batch([(s.video, list(s.frames)) for s in samples])
+        out, row = [], 0
+        for s in samples:
+            sl = slice(row, row + len(s.frames))
+            out.append(FeatureStack(H=whole.H[sl], L=whole.L[sl], groups=whole.groups, task=whole.task[sl],
+                                    speed_kmh=whole.speed_kmh[sl], lane_change=whole.lane_change[sl],
+                                    signal=whole.signal[sl]))
+            row = sl.stop
+        return out
+
     def build(self, samples: Sequence[Sample]) -> Steps:
         n, m = self.grid
         centre = np.array([n // 2, m // 2], dtype=np.int64)
@@ -99,8 +115,8 @@ class StepBuilder:
         trajectories: list[tuple[torch.Tensor, torch.Tensor]] = []
         map_rows: list[int] = []
         maps: list[np.ndarray] = []
-        for sample in samples:
-            stack = self.cache.read(sample.video, list(sample.frames))
+        stacks = self._read(samples)
+        for sample, stack in zip(samples, stacks, strict=True):
             O = stack.L[0].clone()
             last: np.ndarray | None = None
             for t, frame in enumerate(sample.frames):
