@@ -257,11 +257,12 @@ class BenchmarkRunner:
             self.steps.append(Step("train", f"{model.name} on {rd.spec.key}", str(path), "reuse"))
             return path
         resume = (path / "train_state.safetensors").is_file()
+        dataset = self.open(rd)  # generated data first, so the steps list in the order they run
         step = Step("train", f"{model.name} on {rd.spec.key}", str(path), "resume" if resume else "run")
         self.steps.append(step)
         cfg = self.train_config(model, rd)
         tic = time.perf_counter()
-        result = train(cfg, self.open(rd), path, cache=self.features_dir(rd), progress=self.progress, resume=resume)
+        result = train(cfg, dataset, path, cache=self.features_dir(rd), progress=self.progress, resume=resume)
         step.seconds = round(time.perf_counter() - tic, 2)
         (path / DONE).write_text(json.dumps({"epochs": len(result.history), "best_epoch": result.best_epoch}) + "\n")
         return path
