@@ -199,16 +199,22 @@ def distributions_figure(human_frames: list[np.ndarray], model_frames: list[np.n
 
 
 def _map_panel(ax: Any, image: np.ndarray | None, m: np.ndarray | None, title: str) -> None:
+    """The frame, or a map over the frame: jet colours whose opacity follows the map (peak = 0.8)."""
     import cv2
+    from matplotlib import colormaps
 
     if m is None:
         ax.imshow(image)
     else:
         h, w = image.shape[:2] if image is not None else m.shape
         mm = cv2.resize(np.asarray(m, dtype=np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+        peak = float(mm.max())
+        norm = mm / peak if peak > 0 else mm
+        rgba = colormaps["jet"](norm)
+        rgba[..., 3] = 0.8 * norm
         if image is not None:
-            ax.imshow((image.astype(np.float32) * 0.45).astype(np.uint8))
-        ax.imshow(mm, cmap="jet", alpha=0.6 if image is not None else 1.0)
+            ax.imshow(image)
+        ax.imshow(rgba)
     ax.set_title(title, fontsize=8)
     ax.axis("off")
 
