@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
+from experiments_helpers import TINY_MEDIRL, write_tiny_config
 
 from medirl.cli.main import cli
 from medirl.eval import metrics as M
@@ -109,20 +110,10 @@ metrics: [CC, KLD]
 frames: all
 cross_dataset: true
 write_predictions: false
-medirl:
-  perception: {input_height: 72, input_width: 128, grid_rows: 6, grid_cols: 8, x_channels: 8}
-  data: {map_size: [36, 64]}
-  irl: {horizon: 14}
-  model: {conv_channels: [16, 12, 8, 8]}
-  maps: {sequence_length: 3}
-  train: {epochs: 1, sampling: all, batch_sequences: 4, tensorboard: false, threads: 1, val_map_size: [36, 64]}
-  eval: {bootstrap_samples: 50, auc_borji_splits: 5}
-"""
+""" + TINY_MEDIRL
 
 
 def test_cross_dataset_matrix(tmp_path: Path) -> None:
-    from experiments_helpers import write_tiny_config
-
     config = write_tiny_config(tmp_path, CROSS)
     result = CliRunner().invoke(cli, ["benchmark", "--config", str(config), "--out", str(tmp_path / "out"),
                                       "--no-progress"])
