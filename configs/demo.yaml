@@ -8,7 +8,7 @@ train:
   - &synthetic
     name: synthetic
     generate:
-      videos: 24
+      videos: 60
       seed: 0
       # 15 fps: the encoder's trackers (lead vehicle, brake lights) need it; at 5 fps the lead is rarely found
       synthetic: {fps: 15.0, duration_s: [2.0, 3.0], drivers: 4}
@@ -26,9 +26,16 @@ group_by: [task]
 frames: all
 overlay_videos: 2
 medirl:
+  # One fixation per frame: at 15 fps a human fixation (200-400 ms) spans 3-6 frames, so K=1 is the
+  # closest to human rates; the map is smoothed with the same Gaussian as the ground truth
+  # (maps.sigma_px = 8 px, this world's "one degree"). Measured on the held-out videos (docs/results.md):
+  # K=3 with one-patch smoothing gives CC 0.55 / KLD 1.48, K=1 with 8 px gives CC 0.67 / KLD 1.12.
+  predict: {fixations_per_frame: 1, sigma_px: 8.0}
   train:
     epochs: 10
     sampling: all
     tensorboard: false
+    # The NLL of 4 saccades per frame otherwise outweighs the map loss and overfits (docs/method.md, Training).
+    nll_weight: 0.1
     schedule: {lr_start: 0.002, lr_peak: 0.002, warmup_epochs: 0, decay_factor: 1.0}
   eval: {bootstrap_samples: 1000}

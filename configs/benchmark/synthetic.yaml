@@ -27,9 +27,12 @@ group_by: [task, weather, time_of_day]
 frames: all
 medirl:
   maps: {sequence_length: 6}
+  # as configs/demo.yaml: one fixation per 15 fps frame, smoothed like the ground truth (8 px)
+  predict: {fixations_per_frame: 1, sigma_px: 8.0}
   train:
     epochs: 8
     sampling: all
     tensorboard: false
+    nll_weight: 0.1
     schedule: {lr_start: 0.002, lr_peak: 0.002, warmup_epochs: 0, decay_factor: 1.0}
   eval: {bootstrap_samples: 1000}

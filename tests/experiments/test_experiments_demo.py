@@ -28,9 +28,8 @@ def smaller_demo_config(folder: Path) -> Path:
     """configs/demo.yaml with fewer, shorter videos and a shorter schedule."""
     cfg = yaml.safe_load((REPO / "configs" / "demo.yaml").read_text())
     for spec in (*cfg["train"], *cfg["test"]):
-        spec["generate"]["videos"] = 12
-        spec["generate"]["synthetic"]["duration_s"] = [3.0, 4.0]
-    cfg["medirl"]["train"]["epochs"] = 5
+        spec["generate"]["videos"] = 30
+    cfg["medirl"]["train"]["epochs"] = 6
     cfg["medirl"]["train"]["threads"] = 1
     path = folder / "demo_small.yaml"
     path.write_text(yaml.safe_dump(cfg, sort_keys=False))

@@ -22,6 +22,9 @@ class ModelConfig(StrictModel):
     use_speed: bool = Field(True, description="feed the ego speed through a fully connected layer")
     speed_features: int = Field(4, ge=1, description="output units of the speed layer, concatenated to the state as maps")
     speed_scale_kmh: float = Field(100.0, gt=0.0, description="speed is divided by this before the speed layer")
+    coord_maps: bool = Field(
+        True, description="join row/column coordinate maps to every conv layer's input (our extension; false = the paper's net)"
+    )
     disabled_groups: list[str] = Field(
         default_factory=list, description="feature groups masked to zero at the reward net input (Table 4 ablations)"
     )

@@ -74,6 +74,7 @@ class MedirlModel(nn.Module):
             speed_features=config.speed_features,
             speed_scale_kmh=config.speed_scale_kmh,
             kernel_size=config.kernel_size,
+            coord_maps=config.coord_maps,
         )
         self._mdps: dict[tuple[int, int], GridMDP] = {}
 

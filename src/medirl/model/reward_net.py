@@ -8,7 +8,11 @@ Our choices where the paper is silent: 3x3 kernels with zero 'same' padding; a f
 1x1 convolution (also fed the task maps) to the 7 action channels, with no activation so
 rewards are unbounded reals; speed enters as ``[speed / scale, known]`` with an
 unknown speed (NaN) mapped to ``[0, 0]``, so the layer's bias alone is the learned
-"speed unknown" embedding.
+"speed unknown" embedding. Optionally (``coord_maps``, our extension, on by default) two
+coordinate maps (row and column scaled to [-1, 1]) join the task maps at the input of
+every layer: a 3x3 conv stack is translation-equivariant, so without them it cannot
+express the strong position prior of human gaze (centre / vanishing-point bias) that the
+mean-map baseline lives on.
 """
 
 # ruff: noqa: E741  (O is the paper's name for the foveated state)
@@ -28,6 +32,15 @@ def task_maps(task: torch.Tensor, n_tasks: int, grid: tuple[int, int], dtype: to
         raise ValueError(f"task index out of range [0, {n_tasks}): {task.tolist()}")
     onehot = F.one_hot(task.long(), n_tasks).to(dtype)
     return onehot[:, :, None, None].expand(-1, -1, grid[0], grid[1])
+
+
+def coordinate_maps(batch: int, grid: tuple[int, int], dtype: torch.dtype, device: torch.device) -> torch.Tensor:
+    """``[B, 2, n, m]``: each cell's row and column index scaled linearly to [-1, 1]."""
+    n, m = grid
+    rows = torch.linspace(-1.0, 1.0, n, dtype=dtype, device=device) if n > 1 else torch.zeros(1, dtype=dtype, device=device)
+    cols = torch.linspace(-1.0, 1.0, m, dtype=dtype, device=device) if m > 1 else torch.zeros(1, dtype=dtype, device=device)
+    grid_rc = torch.stack(torch.meshgrid(rows, cols, indexing="ij"))
+    return grid_rc.unsqueeze(0).expand(batch, -1, -1, -1)
 
 
 def speed_inputs(speed_kmh: torch.Tensor, scale_kmh: float) -> torch.Tensor:
@@ -50,6 +63,7 @@ class RewardNet(nn.Module):
         speed_features: int = 4,
         speed_scale_kmh: float = 100.0,
         kernel_size: int = 3,
+        coord_maps: bool = False,
     ) -> None:
         super().__init__()
         if kernel_size % 2 != 1:
@@ -59,15 +73,17 @@ class RewardNet(nn.Module):
         self.n_actions = n_actions
         self.use_speed = use_speed
         self.speed_scale_kmh = speed_scale_kmh
+        self.coord_maps = coord_maps
+        side = n_tasks + (2 if coord_maps else 0)  # maps joined to every layer's input
         self.speed_fc = nn.Linear(2, speed_features) if use_speed else None
         self.convs = nn.ModuleList()
         self.norms = nn.ModuleList()
         width = in_channels + (speed_features if use_speed else 0)
         for out in channels:
-            self.convs.append(nn.Conv2d(width + n_tasks, out, kernel_size, padding=kernel_size // 2))
+            self.convs.append(nn.Conv2d(width + side, out, kernel_size, padding=kernel_size // 2))
             self.norms.append(nn.BatchNorm2d(out))
             width = out
-        self.head = nn.Conv2d(width + n_tasks, n_actions, 1)
+        self.head = nn.Conv2d(width + side, n_actions, 1)
 
     def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
         """Reward ``[B, n*m, A]`` of state ``O [B, C, n, m]``, task ``[B]`` int64, speed ``[B]`` km/h."""
@@ -75,6 +91,8 @@ class RewardNet(nn.Module):
             raise ValueError(f"RewardNet expects O [B, {self.in_channels}, n, m], got {tuple(O.shape)}")
         B, _, n, m = O.shape
         tmap = task_maps(task.reshape(B).to(O.device), self.n_tasks, (n, m), O.dtype)
+        if self.coord_maps:
+            tmap = torch.cat((tmap, coordinate_maps(B, (n, m), O.dtype, O.device)), dim=1)
         x = O
         if self.speed_fc is not None:
             speed = speed_kmh if speed_kmh is not None else torch.full((B,), float("nan"), device=O.device)
