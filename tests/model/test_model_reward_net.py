@@ -8,7 +8,7 @@ import pytest
 import torch
 from torch import nn
 
-from medirl.model.reward_net import RewardNet, speed_inputs, task_maps
+from medirl.model.reward_net import RewardNet, coordinate_maps, speed_inputs, task_maps
 
 
 def _net(in_channels: int = 6, **kw: object) -> RewardNet:
@@ -90,3 +90,25 @@ def test_bad_inputs_are_named() -> None:
         net(torch.zeros(1, 4, 2, 2), torch.zeros(1, dtype=torch.long))
     with pytest.raises(ValueError, match="task index out of range"):
         net(torch.zeros(1, 3, 2, 2), torch.tensor([3]))
+
+
+def test_coordinate_maps_values() -> None:
+    c = coordinate_maps(2, (3, 5), torch.float64, torch.device("cpu"))
+    assert c.shape == (2, 2, 3, 5)
+    assert c[0, 0, :, 0].tolist() == [-1.0, 0.0, 1.0]  # rows
+    assert c[1, 1, 0, :].tolist() == [-1.0, -0.5, 0.0, 0.5, 1.0]  # cols
+    assert coordinate_maps(1, (1, 1), torch.float32, torch.device("cpu")).abs().sum() == 0
+
+
+def test_coordinate_maps_break_translation_equivariance() -> None:
+    # A constant state: without coordinates every cell farther than the receptive field
+    # (4 cells for four 3x3 layers) from the border gets the same reward; with them it differs.
+    O = torch.ones(1, 6, 12, 15)
+    task = torch.zeros(1, dtype=torch.long)
+    interior = (slice(4, 8), slice(4, 11))
+    plain = _net(6).forward(O, task).reshape(12, 15, 7)[interior]
+    assert torch.allclose(plain, plain[0, 0].expand_as(plain), atol=1e-6)
+    coords = _net(6, coord_maps=True)
+    assert [c.in_channels for c in coords.convs] == [6 + 4 + 5, 52 + 5, 34 + 5, 20 + 5]
+    varied = coords.forward(O, task).reshape(12, 15, 7)[interior]
+    assert (varied - varied[0, 0]).abs().max() > 1e-3
