@@ -92,5 +92,5 @@ def test_two_process_ddp_matches_one_process(tiny_set: TinySet, tmp_path: Path) 
     with (tmp_path / "single" / "metrics.csv").open() as fh1, (tmp_path / "ddp" / "metrics.csv").open() as fh2:
         for r1, r2 in zip(csv.DictReader(fh1), csv.DictReader(fh2), strict=True):
             for key in ("sequences", "train_loss", "train_nll", "train_kld", "val_CC", "val_KLD"):
-                # abs too: a metric near 0 (val_CC of an untrained first epoch) has no useful relative scale
+                    # abs too: a metric near 0 (val_CC of an untrained first epoch) has no useful relative scale
                     assert float(r2[key]) == pytest.approx(float(r1[key]), rel=1e-5, abs=1e-5), key
