@@ -7,9 +7,11 @@ indexed once per distinct frame size.
 
 from __future__ import annotations
 
+import itertools
 import logging
-from collections import Counter
-from collections.abc import Callable, Iterable
+from collections import Counter, deque
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -230,15 +232,40 @@ def evaluate_dirs(pred_dir: Path, gt_dir: Path, fixations: FixationTable | None 
     n_negatives: list[int] = []
     records: list[dict[str, Any]] = []
     iterator: Iterable[tuple[str, Path, Path]] = progress(pairs) if progress else pairs
-    for name, pred_path, gt_path in iterator:
+    for name, pred_path, gt_path, maps in _read_ahead(iterator):
         try:
-            record = _evaluate_frame(name, read_map(pred_path), read_map(gt_path), fixations, pool,
+            pred, gt = maps.result()
+            record = _evaluate_frame(name, pred, gt, fixations, pool,
                                      baseline_map, baselines, cfg, skipped, n_negatives)
         except ValueError as exc:
             raise ValueError(f"frame {name!r} ({pred_path} vs {gt_path}): {exc}") from None
         records.append(record)
     return EvaluationResult(records, dict(sorted(skipped.items())),
                             _conventions(cfg, fixations, baseline_desc, n_negatives))
+
+
+def _read_pair(pred_path: Path, gt_path: Path) -> tuple[M.FloatArray, M.FloatArray]:
+    return read_map(pred_path), read_map(gt_path)
+
+
+def _read_ahead(pairs: Iterable[tuple[str, Path, Path]], depth: int = 16
+                ) -> Iterator[tuple[str, Path, Path, Future[tuple[M.FloatArray, M.FloatArray]]]]:
+    """The pairs with their maps being decoded on one background thread, at most ``depth`` ahead.
+
+    PNG decoding is about a third of the per-frame cost and OpenCV releases the GIL while it
+    decodes, so reading the next maps overlaps scoring this one; memory stays bounded.
+    """
+    with ThreadPoolExecutor(max_workers=1) as executor:
+        it = iter(pairs)
+        window: deque[tuple[tuple[str, Path, Path], Future[tuple[M.FloatArray, M.FloatArray]]]] = deque()
+        for item in itertools.islice(it, depth):
+            window.append((item, executor.submit(_read_pair, item[1], item[2])))
+        while window:
+            item, future = window.popleft()
+            nxt = next(it, None)
+            if nxt is not None:
+                window.append((nxt, executor.submit(_read_pair, nxt[1], nxt[2])))
+            yield item[0], item[1], item[2], future
 
 
 def _evaluate_frame(name: str, pred: M.FloatArray, gt: M.FloatArray, fixations: FixationTable | None,
