@@ -14,6 +14,7 @@ from medirl.model.checkpoint import (
     config_hash,
     load_checkpoint,
     load_model,
+    load_weights,
     read_card,
     save_checkpoint,
 )
@@ -100,3 +101,19 @@ def test_bad_checkpoints_are_named(tmp_path: Path, model_factory: Callable[..., 
         load_model(junk)
     with pytest.raises(ValueError, match="JSON-serialisable"):
         save_checkpoint(tmp_path / "b.safetensors", model_factory(), metrics={"x": float("nan")})
+
+
+def test_safetensors_whose_header_length_starts_with_0x80_loads(tmp_path: Path) -> None:
+    # Regression: the header length's first byte can be pickle's PROTO opcode (0x80); the
+    # file must still load (seen when a training state's metadata happened to have that size).
+    from safetensors.torch import save_file
+
+    tensors = {"w": torch.arange(6, dtype=torch.float32).reshape(2, 3)}
+    path = tmp_path / "w.safetensors"
+    for pad in range(512):
+        save_file(tensors, str(path), metadata={"pad": "x" * pad})
+        if path.read_bytes()[0] == 0x80:
+            break
+    assert path.read_bytes()[0] == 0x80
+    loaded = load_weights(path)
+    assert torch.equal(loaded["w"], tensors["w"])

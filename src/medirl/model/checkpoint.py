@@ -154,11 +154,23 @@ def read_card(path_or_run_dir: str | Path) -> dict[str, Any]:
     return card
 
 
+def _is_safetensors_head(head: bytes, size: int) -> bool:
+    """A safetensors file opens with its JSON header's length (u64, little-endian) and then ``{``."""
+    if len(head) < 9:
+        return False
+    n = int.from_bytes(head[:8], "little")
+    return 0 < n <= size - 8 and head[8:9] == b"{"
+
+
 def load_weights(path: Path) -> dict[str, torch.Tensor]:
-    """Tensors of a safetensors file; a pickle (``torch.save``) file is refused before parsing."""
+    """Tensors of a safetensors file; a pickle (``torch.save``) file is refused before parsing.
+
+    The safetensors layout is checked first: its header length can itself start with the
+    byte 0x80 (a header of 128 + 256 k bytes), which alone would look like pickle's PROTO.
+    """
     with path.open("rb") as fh:
-        head = fh.read(8)
-    if any(head.startswith(magic) for magic in _PICKLE_MAGICS):
+        head = fh.read(9)
+    if not _is_safetensors_head(head, path.stat().st_size) and any(head.startswith(m) for m in _PICKLE_MAGICS):
         raise ValueError(f"{path}: is a pickle/torch.save file; medirl only loads safetensors (no unpickling)")
     try:
         return load_file(str(path), device="cpu")
