@@ -250,12 +250,12 @@ def _read_pair(pred_path: Path, gt_path: Path) -> tuple[M.FloatArray, M.FloatArr
 
 def _read_ahead(pairs: Iterable[tuple[str, Path, Path]], depth: int = 16
                 ) -> Iterator[tuple[str, Path, Path, Future[tuple[M.FloatArray, M.FloatArray]]]]:
-    """The pairs with their maps being decoded on one background thread, at most ``depth`` ahead.
+    """The pairs with their maps being decoded on two background threads, at most ``depth`` ahead.
 
     PNG decoding is about a third of the per-frame cost and OpenCV releases the GIL while it
     decodes, so reading the next maps overlaps scoring this one; memory stays bounded.
     """
-    with ThreadPoolExecutor(max_workers=1) as executor:
+    with ThreadPoolExecutor(max_workers=2) as executor:
         it = iter(pairs)
         window: deque[tuple[tuple[str, Path, Path], Future[tuple[M.FloatArray, M.FloatArray]]]] = deque()
         for item in itertools.islice(it, depth):
