@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -27,3 +28,21 @@ def deng_root() -> Path:
     if not (root / "traffic_images").is_dir():
         pytest.skip(f"Deng 2016 traffic images not found at {root} (set {DENG_ENV} to its folder)")
     return root
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread(request: pytest.FixtureRequest) -> Iterator[None]:
+    """One intra-op torch thread for the model, training and experiment tests.
+
+    Their ops are tiny: on the shared 2-core machine (pytest -n 2) more threads only add
+    synchronisation stalls. Other folders keep torch's default.
+    """
+    if not {"model", "training", "experiments"} & set(request.path.parts):
+        yield
+        return
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 
 import pytest
 import torch
@@ -33,14 +33,6 @@ def make_stack(seed: int, grid: tuple[int, int] = GRID, task: int = 0, speed: fl
         lane_change=torch.tensor(0), signal=torch.tensor(False),
     )
 
-
-@pytest.fixture(autouse=True)
-def _one_thread() -> Iterator[None]:
-    # The head's ops are tiny: on a shared 2-core machine intra-op threads only add sync stalls.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 @pytest.fixture

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import pytest
 import torch
 from training_helpers import TinySet, make_dataset, tiny_config
@@ -24,11 +22,3 @@ def tiny_set(tmp_path_factory: pytest.TempPathFactory) -> TinySet:
         torch.set_num_threads(before)
     return TinySet(root, base / "cache")
 
-
-@pytest.fixture(autouse=True)
-def _one_thread() -> Iterator[None]:
-    # tiny ops on a shared machine: intra-op threads only add synchronisation stalls
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)

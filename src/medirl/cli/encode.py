@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
 from pathlib import Path
 
 import click
@@ -11,18 +10,6 @@ import click
 from medirl.cli.common import config_options, load_cli_config, user_errors
 
 log = logging.getLogger(__name__)
-
-
-def _rank_world() -> tuple[int, int]:
-    """``(RANK, WORLD_SIZE)`` from the environment (torchrun sets them), ``(0, 1)`` otherwise."""
-    try:
-        rank = int(os.environ.get("RANK", "0"))
-        world = int(os.environ.get("WORLD_SIZE", "1"))
-    except ValueError as exc:
-        raise click.UsageError(f"RANK / WORLD_SIZE must be integers: {exc}") from None
-    if world < 1 or not 0 <= rank < world:
-        raise click.UsageError(f"RANK={rank} is not in [0, WORLD_SIZE={world})")
-    return rank, world
 
 
 @click.command("encode")
@@ -55,9 +42,10 @@ def encode(dataset_name: str, root: Path, out: Path, split: str | None, videos: 
     from medirl.data.datasets import open_dataset
     from medirl.perception.cache import CacheLayout, CacheWriter, shard
     from medirl.perception.encoder import Encoder
+    from medirl.training.distributed import env_rank_world
 
     cfg = load_cli_config(config_files, overrides).perception
-    rank, world = _rank_world()
+    rank, world = env_rank_world()
     dataset = open_dataset(dataset_name, root)
     names = dataset.video_names(split)
     if videos:

@@ -67,13 +67,19 @@ def resolve_device(name: str, local_rank: int) -> torch.device:
     return device
 
 
-def init_distributed(device: str = "auto", timeout_min: float = 120.0) -> DistInfo:
-    """Join the process group described by ``RANK``/``WORLD_SIZE``/``LOCAL_RANK`` (single process without them)."""
+def env_rank_world() -> tuple[int, int]:
+    """``(RANK, WORLD_SIZE)`` from the environment torchrun sets, ``(0, 1)`` without it; checked."""
     world = _env_int("WORLD_SIZE", 1)
     rank = _env_int("RANK", 0)
-    local_rank = _env_int("LOCAL_RANK", rank)
     if world < 1 or not 0 <= rank < world:
         raise ValueError(f"RANK={rank} is not in [0, WORLD_SIZE={world})")
+    return rank, world
+
+
+def init_distributed(device: str = "auto", timeout_min: float = 120.0) -> DistInfo:
+    """Join the process group described by ``RANK``/``WORLD_SIZE``/``LOCAL_RANK`` (single process without them)."""
+    rank, world = env_rank_world()
+    local_rank = _env_int("LOCAL_RANK", rank)
     dev = resolve_device(device, local_rank)
     if world == 1:
         return DistInfo(0, 1, 0, dev, False)
