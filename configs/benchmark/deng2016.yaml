@@ -25,6 +25,8 @@ models:
 metrics: [CC, sAUC, KLD, NSS, SIM, F_beta, AUC_Judd]
 group_by: [task]
 frames: all
+# 5-fold cross-validation by image: every photograph is scored once, by the fold model that did not see it
+cross_validation: {folds: 5, seed: 0}
 medirl:
   data: {map_source: fixations}
   maps: {sequence_length: 1}

@@ -109,3 +109,32 @@ def resolve_splits(
         else:
             out.update(assign_fractions(rest, seed, fractions))
     return out
+
+
+def kfold_splits(names: Sequence[str], folds: int, fold: int, seed: int = 0, val_fraction: float = 0.1) -> dict[str, str]:
+    """Fold ``fold`` of a seeded ``folds``-fold cross-validation by video: test, val and train.
+
+    The sorted ``names`` are shuffled with ``seed`` and cut into ``folds`` parts of
+    :func:`split_counts` sizes (equal up to one); part ``fold`` is the test split, and
+    ``val_fraction`` of the rest (:func:`carve_validation`, seeded by ``seed`` and ``fold``)
+    is val. Over ``fold = 0 .. folds-1`` every video is in the test split exactly once.
+    ``folds = len(names)`` is leave-one-video-out.
+    """
+    ordered = sorted(set(names))
+    if not 2 <= folds <= len(ordered):
+        raise ValueError(f"cross-validation needs 2 <= folds <= {len(ordered)} videos, got folds={folds}")
+    if not 0 <= fold < folds:
+        raise ValueError(f"fold {fold} is not in 0..{folds - 1}")
+    rng = np.random.default_rng(_group_seed(seed, "folds"))
+    perm = [ordered[i] for i in rng.permutation(len(ordered))]
+    sizes = _equal_parts(len(ordered), folds)
+    start = sum(sizes[:fold])
+    test = set(perm[start:start + sizes[fold]])
+    rest = [n for n in ordered if n not in test]
+    val = carve_validation(rest, val_fraction, seed * 1_000_003 + fold) if val_fraction > 0 else set()
+    return {n: "test" if n in test else "val" if n in val else "train" for n in ordered}
+
+
+def _equal_parts(n: int, parts: int) -> list[int]:
+    """``parts`` sizes summing to ``n`` that differ by at most one (larger ones first)."""
+    return [n // parts + (1 if i < n % parts else 0) for i in range(parts)]

@@ -97,6 +97,15 @@ class ModelSpec(StrictModel):
         return self
 
 
+class CrossValidationSpec(StrictModel):
+    """k-fold cross-validation by video (``medirl.data.splits.kfold_splits``): every video is scored once."""
+
+    folds: int = Field(5, ge=2, description="number of folds (at most the number of videos)")
+    leave_one_out: bool = Field(False, description="one fold per video (folds is then ignored)")
+    seed: int = Field(0, description="seed of the assignment of videos to folds")
+    val_fraction: float = Field(0.1, ge=0.0, lt=1.0, description="part of each fold's training videos used for validation")
+
+
 class BenchmarkConfig(StrictModel):
     """A whole benchmark: what to train, what to test, what to tabulate."""
 
@@ -112,6 +121,9 @@ class BenchmarkConfig(StrictModel):
                                 description="groupings; one table per test dataset and grouping (task, weather, time_of_day)")
     frames: Literal["important", "all"] = Field(
         "important", description="score the paper's important frames (KL >= maps.important_kl) or every frame with a map")
+    cross_validation: CrossValidationSpec | None = Field(
+        None, description="k-fold cross-validation by video of every dataset: each fold trains on its train part, and "
+                          "the tables pool the folds' test parts (None: the datasets' own train/val/test splits)")
     cross_dataset: bool = Field(False, description="also score MEDIRL trained on each train dataset on each test dataset (Table 3)")
     max_frames_per_video: int | None = Field(None, ge=1, description="score at most this many evenly spaced frames per video")
     write_predictions: bool = Field(True, description="write MEDIRL's maps, fixations.csv and overlay videos per test dataset")

@@ -93,13 +93,18 @@ class BenchmarkRunner:
     """Plans and runs one benchmark config into ``out``."""
 
     def __init__(self, config: BenchmarkConfig, out: Path, config_dir: Path | None = None,
-                 roots: dict[str, str] | None = None, progress: bool = True) -> None:
+                 roots: dict[str, str] | None = None, progress: bool = True, fold: tuple[int, int] | None = None,
+                 work: Path | None = None) -> None:
         self.config = config
         self.out = Path(out)
         self.config_dir = config_dir
+        #: ``(k, folds)``: this runner is fold k of the config's cross-validation (its datasets are split by it)
+        self.fold = fold
         self.work = Path(config.work_dir).expanduser() if config.work_dir else self.out / "work"
         if not self.work.is_absolute() and config_dir is not None and config.work_dir:
             self.work = Path.cwd() / self.work
+        if work is not None:
+            self.work = work
         self.roots = dict(roots or {})
         self.progress = progress
         unknown = sorted(set(self.roots) - set(config.dataset_specs()))
@@ -157,6 +162,10 @@ class BenchmarkRunner:
         data = self.config.medirl.data
         identity = {"name": spec.name, "root": str(root.resolve()), "options": spec.options,
                     "split_seed": data.split_seed, "split_rule": data.split_rule}
+        cv = self.config.cross_validation
+        if self.fold is not None and cv is not None:
+            identity["fold"] = {"fold": self.fold[0], "folds": self.fold[1], "seed": cv.seed,
+                                "val_fraction": cv.val_fraction}
         if spec.generate is not None:
             identity["generate"] = spec.generate.model_dump(mode="json")
         rd = ResolvedDataset(spec, root, identity, generated)
@@ -196,6 +205,13 @@ class BenchmarkRunner:
                                     + (f" (set ${rd.spec.root_env} or --root {rd.spec.key}=PATH)" if rd.spec.root_env
                                        else f" (--root {rd.spec.key}=PATH)"))
         rd.dataset = open_configured(self.config.medirl.data, rd.spec.name, rd.root, **options)
+        if self.fold is not None:
+            from medirl.data.splits import kfold_splits
+
+            cv = self.config.cross_validation
+            assert cv is not None
+            names = rd.dataset.video_names()
+            rd.dataset.splits = kfold_splits(names, self.fold[1], self.fold[0], cv.seed, cv.val_fraction)
         rd.splits = {s: len(rd.dataset.video_names(s)) for s in ("train", "val", "test")}
         return rd.dataset
 
@@ -206,7 +222,9 @@ class BenchmarkRunner:
         return self.work / "prepared" / f"{rd.spec.key}-{short_hash(key)}"
 
     def features_dir(self, rd: ResolvedDataset) -> Path:
-        return self.work / "features" / f"{rd.spec.key}-{short_hash(rd.identity)}"
+        # features do not depend on the split: every fold and split rule shares one cache
+        identity = {k: v for k, v in rd.identity.items() if k not in ("split_seed", "split_rule", "fold")}
+        return self.work / "features" / f"{rd.spec.key}-{short_hash(identity)}"
 
     def train_dir(self, model: ModelSpec, rd: ResolvedDataset) -> Path:
         cfg = self.train_config(model, rd)
@@ -224,6 +242,15 @@ class BenchmarkRunner:
 
     def plan(self, open_datasets: bool = True) -> list[Step]:
         """Every step with its folder and whether it would run; opens the datasets (not generated ones)."""
+        if self.config.cross_validation is not None and self.fold is None and open_datasets:
+            folds = self.fold_count()
+            steps = []
+            for k in range(folds):
+                sub = BenchmarkRunner(self.config, self.out / "folds" / str(k), self.config_dir, self.roots,
+                                      self.progress, fold=(k, folds), work=self.work)
+                steps += [Step(s.kind, f"fold {k}: {s.target}", s.path, s.status, s.detail) for s in sub.plan()]
+            self.steps = steps
+            return steps
         steps: list[Step] = []
         published = self.published_values()
         for key, spec in self.config.dataset_specs().items():
@@ -321,7 +348,119 @@ class BenchmarkRunner:
         return cache
 
     def run(self) -> BenchmarkResult:
-        """Run every step of the plan; returns the tables and per-frame results."""
+        """Run every step of the plan (every fold, with ``cross_validation``); returns the tables and per-frame results."""
+        if self.config.cross_validation is not None and self.fold is None:
+            return self._run_folds()
+        return self._run_once()
+
+    def fold_count(self) -> int:
+        """Folds of the config's cross-validation (leave one out: the videos of the datasets, which must agree)."""
+        cv = self.config.cross_validation
+        if cv is None:
+            raise ValueError("the benchmark has no cross_validation")
+        if not cv.leave_one_out:
+            return cv.folds
+        counts = {key: len(self.open(self.resolve(spec)).video_names()) for key, spec in self.config.dataset_specs().items()}
+        if len(set(counts.values())) != 1:
+            raise ValueError(f"cross_validation.leave_one_out needs datasets of one size, got {counts}")
+        return next(iter(counts.values()))
+
+    def _run_folds(self) -> BenchmarkResult:
+        """Each fold as its own run under ``OUT/folds/<k>`` (one work folder), then the pooled tables in ``OUT``."""
+        cfg = self.config
+        published = self.published_values()
+        create_run_dir(self.out, cfg, name=f"benchmark {cfg.name} (cross-validation)")
+        folds = self.fold_count()
+        results = []
+        for k in range(folds):
+            log.info("cross-validation: fold %d of %d", k + 1, folds)
+            sub = BenchmarkRunner(cfg, self.out / "folds" / str(k), self.config_dir, self.roots, self.progress,
+                                  fold=(k, folds), work=self.work)
+            results.append(sub._run_once())
+        self.steps = [s for r in results for s in r.steps]
+        tables: dict[str, ResultTable] = {}
+        all_frames: dict[str, pd.DataFrame] = {}
+        index: dict[str, Any] = {"benchmark": cfg.name, "description": cfg.description, "metrics": cfg.metrics,
+                                 "group_by": cfg.group_by, "frames": cfg.frames,
+                                 "cross_validation": {**cfg.cross_validation.model_dump(mode="json"), "folds": folds,
+                                                      "fold_dirs": [str(r.out) for r in results]},
+                                 "runs": {f"{run}#fold{k}": path for k, r in enumerate(results)
+                                          for run, path in r.index["runs"].items()}, "tests": {}}
+        cross: list[pd.DataFrame] = []
+        for spec in cfg.test:
+            frames = pd.concat([r.frames[spec.key].assign(fold=k) for k, r in enumerate(results)], ignore_index=True)
+            folder = self.out / spec.key
+            folder.mkdir(parents=True, exist_ok=True)
+            frames.to_csv(folder / "frames.csv", index=False)
+            all_frames[spec.key] = frames
+            first = results[0].index["tests"][spec.key]
+            excluded: dict[str, int] = {}
+            for r in results:
+                for reason, n in r.index["tests"][spec.key]["excluded"].items():
+                    excluded[reason] = excluded.get(reason, 0) + int(n)
+            predictions = {m: str(_pool_predictions([Path(r.index["tests"][spec.key]["predictions"][m]) for r in results],
+                                                    folder / "predictions" / m)) for m in first["predictions"]}
+            test_info: dict[str, Any] = {
+                "frames_csv": str(folder / "frames.csv"), "prepared": first["prepared"], "root": first["root"],
+                "loader": first["loader"], "options": first["options"], "split": f"test parts of {folds} folds",
+                "excluded": excluded, "videos": int(sum(r.index["tests"][spec.key]["videos"] for r in results)),
+                "model_seconds": {m: float(sum(r.index["tests"][spec.key]["model_seconds"].get(m, 0.0) for r in results))
+                                  for m in first["model_seconds"]},
+                "tables": {}, "predictions": predictions}
+            self._tabulate(spec, frames, published, tables, test_info, f"test parts of {folds} folds")
+            index["tests"][spec.key] = test_info
+            if cfg.cross_dataset:
+                cross.append(frames[frames["variant"].isin([m.name for m in self.medirl_models()])])
+        self._cross_tables(cross, tables, index)
+        index["steps"] = [asdict(s) for s in self.steps]
+        (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
+        self.write_plan(self.steps)
+        return BenchmarkResult(self.out, tables, all_frames, self.steps, index)
+
+    def _tabulate(self, spec: DatasetSpec, frames: pd.DataFrame, published: pd.DataFrame | None,
+                  tables: dict[str, ResultTable], test_info: dict[str, Any], split_text: str) -> None:
+        """The tables of one test dataset (one per grouping, and beside the published values) into ``OUT/tables``."""
+        cfg = self.config
+        main = frames[frames["model"].isin([m.name for m in cfg.models])]
+        for g in cfg.group_by:
+            if main[g].isna().all():
+                log.warning("%s: no frame has a %s; the table by %s has the overall block only", spec.key, g, g)
+            stem = f"{spec.key}_{g}"
+            title = f"{cfg.name}: {spec.key} {split_text} split by {g.replace('_', ' ')} ({cfg.frames} frames)"
+            table = benchmark_table(main, cfg.metrics, g, [m.name for m in cfg.models], title,
+                                    cfg.medirl.eval.bootstrap_samples, cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
+            table.write(self.out / "tables", stem)
+            tables[stem] = table
+            test_info["tables"][g] = str(self.out / "tables" / f"{stem}.json")
+        if published is not None:
+            joined = with_published(tables[f"{spec.key}_task"], published, spec.key)
+            if joined is not None:
+                stem = f"{spec.key}_vs_published"
+                joined.write(self.out / "tables", stem)
+                tables[stem] = joined
+                test_info["published_table"] = str(self.out / "tables" / f"{stem}.json")
+                self.steps.append(Step("compare", spec.key, str(self.out / "tables" / stem), "run",
+                                       f"{len(joined.rows) - len(cfg.models)} published model(s)"))
+
+    def _cross_tables(self, cross: list[pd.DataFrame], tables: dict[str, ResultTable], index: dict[str, Any]) -> None:
+        """Table 3: every MEDIRL variant by training dataset (rows) and test dataset (columns)."""
+        cfg = self.config
+        if not (cfg.cross_dataset and cross):
+            return
+        both = pd.concat(cross, ignore_index=True)
+        for m in self.medirl_models():
+            sub = both[both["variant"] == m.name].copy()
+            sub["model"] = m.name
+            table = cross_dataset_table(sub, cfg.metrics, m.name, [s.key for s in cfg.train],
+                                        [s.key for s in cfg.test], cfg.medirl.eval.bootstrap_samples,
+                                        cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
+            stem = f"cross_dataset_{m.name}"
+            table.write(self.out / "tables", stem)
+            tables[stem] = table
+            index.setdefault("cross_dataset", {})[m.name] = str(self.out / "tables" / f"{stem}.json")
+
+    def _run_once(self) -> BenchmarkResult:
+        """Run every step of the plan on the datasets' splits (or this runner's fold)."""
         from medirl.experiments.evaluation import (
             MedirlSource,
             baseline_source,
@@ -417,7 +556,6 @@ class BenchmarkRunner:
             folder.mkdir(parents=True, exist_ok=True)
             frames.to_csv(folder / "frames.csv", index=False)
             all_frames[spec.key] = frames
-            main = frames[frames["model"].isin([m.name for m in cfg.models])]
             test_info: dict[str, Any] = {"frames_csv": str(folder / "frames.csv"), "prepared": str(prepared),
                                          "root": str(rd.root), "loader": spec.name, "options": dict(spec.options),
                                          "split": spec.split,
@@ -425,40 +563,12 @@ class BenchmarkRunner:
                                          "model_seconds": result.model_seconds, "tables": {},
                                          "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)
                                                          for m in self.medirl_models() if cfg.write_predictions}}
-            for g in cfg.group_by:
-                if main[g].isna().all():
-                    log.warning("%s: no frame has a %s; the table by %s has the overall block only", spec.key, g, g)
-                stem = f"{spec.key}_{g}"
-                title = f"{cfg.name}: {spec.key} {spec.split} split by {g.replace('_', ' ')} ({cfg.frames} frames)"
-                table = benchmark_table(main, cfg.metrics, g, [m.name for m in cfg.models], title,
-                                        cfg.medirl.eval.bootstrap_samples, cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
-                table.write(self.out / "tables", stem)
-                tables[stem] = table
-                test_info["tables"][g] = str(self.out / "tables" / f"{stem}.json")
-            if published is not None:
-                joined = with_published(tables[f"{spec.key}_task"], published, spec.key)
-                if joined is not None:
-                    stem = f"{spec.key}_vs_published"
-                    joined.write(self.out / "tables", stem)
-                    tables[stem] = joined
-                    test_info["published_table"] = str(self.out / "tables" / f"{stem}.json")
-                    self.steps.append(Step("compare", spec.key, str(self.out / "tables" / stem), "run",
-                                           f"{len(joined.rows) - len(cfg.models)} published model(s)"))
+            split_text = spec.split if self.fold is None else f"{spec.split} (fold {self.fold[0]} of {self.fold[1]})"
+            self._tabulate(spec, frames, published, tables, test_info, split_text)
             index["tests"][spec.key] = test_info
             if cfg.cross_dataset:
                 cross.append(frames[frames["variant"].isin([m.name for m in self.medirl_models()])])
-        if cfg.cross_dataset and cross:
-            both = pd.concat(cross, ignore_index=True)
-            for m in self.medirl_models():
-                sub = both[both["variant"] == m.name].copy()
-                sub["model"] = m.name
-                table = cross_dataset_table(sub, cfg.metrics, m.name, [s.key for s in cfg.train],
-                                            [s.key for s in cfg.test], cfg.medirl.eval.bootstrap_samples,
-                                            cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
-                stem = f"cross_dataset_{m.name}"
-                table.write(self.out / "tables", stem)
-                tables[stem] = table
-                index.setdefault("cross_dataset", {})[m.name] = str(self.out / "tables" / f"{stem}.json")
+        self._cross_tables(cross, tables, index)
         index["steps"] = [asdict(s) for s in self.steps]
         (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
         self.write_plan(self.steps)
@@ -479,6 +589,29 @@ class BenchmarkRunner:
                 if arr.sum() > 0:
                     return np.asarray(arr)
         raise ValueError("mean_map baseline: the test dataset has no train split and no training run has a mean map")
+
+
+def _pool_predictions(folds: list[Path], out: Path) -> Path:
+    """One prediction folder from the folds' (each video is predicted in one fold): maps, overlays, fixations.csv."""
+    import shutil
+
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[str] = []
+    header = ""
+    for folder in folds:
+        if not folder.is_dir():
+            continue
+        for item in folder.iterdir():
+            if item.name == "fixations.csv":
+                lines = item.read_text().splitlines()
+                header, rows = (lines[0] if lines else header), rows + lines[1:]
+            elif item.is_dir():
+                shutil.copytree(item, out / item.name, dirs_exist_ok=True)
+            else:
+                shutil.copy2(item, out / item.name)
+    if header:
+        (out / "fixations.csv").write_text("\n".join([header, *rows]) + "\n")
+    return out
 
 
 def key_of(rd: ResolvedDataset) -> str:
