@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from medirl.data.splits import (
     assign_fractions,
     carve_validation,
+    kfold_splits,
     paper_split,
     resolve_splits,
     split_counts,
@@ -84,3 +85,39 @@ def test_carve_validation() -> None:
     assert val == carve_validation(list(reversed(train)), 0.1, seed=0)
     assert carve_validation(train, 0.0, seed=0) == set()
     assert len(carve_validation(["01", "02"], 0.01, seed=0)) == 1  # at least one when asked for any
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(min_value=2, max_value=60), folds=st.integers(min_value=2, max_value=10),
+       seed=st.integers(min_value=0, max_value=2**31 - 1), val=st.sampled_from([0.0, 0.1, 0.25]))
+def test_kfold_every_video_is_tested_exactly_once(n: int, folds: int, seed: int, val: float) -> None:
+    folds = min(folds, n)
+    names = [f"v{i}" for i in range(n)]
+    tested: list[str] = []
+    sizes = []
+    for k in range(folds):
+        split = kfold_splits(list(reversed(names)), folds, k, seed, val)
+        assert set(split) == set(names) and set(split.values()) <= {"train", "val", "test"}
+        test = [v for v, s in split.items() if s == "test"]
+        tested += test
+        sizes.append(len(test))
+        if n - len(test) >= 2:
+            assert "train" in split.values()
+        assert split == kfold_splits(names, folds, k, seed, val)  # order of the names does not matter
+    assert sorted(tested) == sorted(names)
+    assert max(sizes) - min(sizes) <= 1
+
+
+def test_kfold_values_and_errors() -> None:
+    names = [str(i) for i in range(50)]
+    split = kfold_splits(names, 5, 0, seed=0, val_fraction=0.1)
+    counts = {s: sum(1 for v in split.values() if v == s) for s in ("train", "val", "test")}
+    assert counts == {"train": 36, "val": 4, "test": 10}
+    loo = kfold_splits(names, 50, 3, 0, 0.0)  # leave one out, no validation part
+    assert sorted(loo.values()).count("test") == 1 and sorted(loo.values()).count("train") == 49
+    with pytest.raises(ValueError, match="folds"):
+        kfold_splits(names, 1, 0)
+    with pytest.raises(ValueError, match="folds"):
+        kfold_splits(names[:3], 4, 0)
+    with pytest.raises(ValueError, match="fold 5"):
+        kfold_splits(names, 5, 5)

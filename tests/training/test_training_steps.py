@@ -122,3 +122,46 @@ def test_input_statistics_are_the_moments_of_the_training_frames(tiny_set: TinyS
     torch.testing.assert_close(model.get_buffer("input_mean").flatten(), mean)
     torch.testing.assert_close(model.get_buffer("input_std").flatten(), std)
     assert "input_mean" not in build_model(tiny_config(), fc).state_dict()
+
+
+def test_flip_mirrors_the_features_maps_and_teacher_cells(tiny_set: TinySet, tmp_path: Path) -> None:
+    data, fc = _data(tiny_set, tmp_path)
+    cfg = tiny_config("train.losses=[visitation]").train
+    s = data.samples["train"][0]
+    f = next(f for f in s.frames if data.target(s.video, f).grid_map is not None)
+    data.target(s.video, f).teacher = np.array([[1, 0], [4, 2]])
+    builder = StepBuilder(data, fc, cfg, 1.0, 14)
+    sample = Sample(s.video, (f,), None)
+    plain, mirrored = builder.build([sample]), builder.build([sample], [True])
+    grid_map = torch.from_numpy(data.target(s.video, f).grid_map).view(6, 8)
+    torch.testing.assert_close(mirrored.maps.double(), grid_map.flip(-1).reshape(1, -1).expand(2, -1))
+    torch.testing.assert_close(plain.maps.double(), grid_map.reshape(1, -1).expand(2, -1))
+    # the second state starts where the mirrored teacher looked: (1, 0) -> (1, 7)
+    assert plain.start.tolist() == [3 * 8 + 4, 1 * 8 + 0] and mirrored.start.tolist() == [3 * 8 + 4, 1 * 8 + 7]
+    stack = fc.read(s.video, [f])
+    E = fovea_mask((6, 8), (3, 4), 1.0)
+    torch.testing.assert_close(mirrored.O[0], E * stack.H[0].flip(-1) + (1 - E) * stack.L[0].flip(-1), rtol=0, atol=1e-6)
+    assert builder.build([sample], [False]).O.equal(plain.O)
+    with pytest.raises(ValueError, match="2 flips for 1 samples"):
+        builder.build([sample], [True, False])
+
+
+def test_prior_map_is_the_standardised_log_mean_map(tiny_set: TinySet, tmp_path: Path) -> None:
+    data, fc = _data(tiny_set, tmp_path)
+    videos = sorted({s.video for s in data.samples["train"]})
+    model = build_model(tiny_config("model.prior_map=true"), fc, videos, data)
+    maps = [t.grid_map for v in videos for t in data.videos[v].frames.values() if t.grid_map is not None]
+    p = np.mean(maps, axis=0)
+    logp = np.log(p / p.sum() + 1e-3 / p.size)
+    expect = (logp - logp.mean()) / logp.std()
+    np.testing.assert_allclose(model.get_buffer("prior").flatten().numpy(), expect, rtol=1e-5, atol=1e-5)
+    assert "prior" in model.state_dict() and "prior" not in build_model(tiny_config(), fc).state_dict()
+    with pytest.raises(ValueError, match="needs the training data"):
+        build_model(tiny_config("model.prior_map=true"), fc, videos)
+    # the reward depends on the prior: a different prior gives a different reward
+    O = torch.randn(2, fc.channels, 6, 8)
+    task, speed = torch.zeros(2, dtype=torch.long), torch.full((2,), float("nan"))
+    model.eval()
+    before = model(O, task, speed)
+    model.set_prior(torch.from_numpy(p[::-1].copy()).view(6, 8))
+    assert not torch.allclose(before, model(O, task, speed))

@@ -21,21 +21,37 @@ log = logging.getLogger(__name__)
               help="Feature cache (medirl encode) to read; missing videos are encoded into it. Default: OUT/features.")
 @click.option("--resume", is_flag=True, help="Continue the run in OUT from its last finished epoch.")
 @click.option("--no-progress", is_flag=True, help="No progress bars.")
+@click.option("--no-preset", is_flag=True,
+              help="Start from the paper's defaults even where the dataset declares a training preset "
+                   "(deng2016: single_frame_maps).")
 @config_options
 @user_errors
 def train(dataset_name: str, root: Path, out: Path, cache: Path | None, resume: bool, no_progress: bool,
-          config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
+          no_preset: bool, config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
     """Train MEDIRL on the train split of a dataset, validating every epoch on its val split.
 
     Without --cache the train and val videos are first encoded with the offline encoder
     into OUT/features (resumable). Under torchrun --nproc-per-node N the same command
     trains with DistributedDataParallel (gloo on CPU, NCCL on CUDA); rank 0 writes OUT.
+
+    A dataset whose kind of data needs other settings than the paper's video defaults
+    declares a training preset (deng2016: one-frame, map-only photographs); it lies beneath
+    --config and --set, and OUT/config.yaml records the result.
     """
-    from medirl.data.datasets import open_dataset
+    from medirl.data.datasets import DATASETS, open_configured, preset_file
     from medirl.training.trainer import train as run_training
 
-    config = load_cli_config(config_files, overrides)
-    dataset = open_dataset(dataset_name, root, **config.data.options)
+    if dataset_name not in DATASETS:
+        raise click.BadParameter(f"unknown dataset {dataset_name!r}; expected one of {', '.join(DATASETS)}",
+                                 param_hint="--dataset")
+    preset = None if no_preset else preset_file(dataset_name)
+    config = load_cli_config(((preset,) if preset is not None else ()) + tuple(config_files), overrides)
+    if preset is not None:
+        click.echo(f"{dataset_name}: training preset {preset.stem} ({preset}); --no-preset for the paper's defaults")
+    # the run records what it trained on
+    config.data.dataset = dataset_name
+    config.data.root = str(root.resolve())
+    dataset = open_configured(config.data, dataset_name, root)
     result = run_training(config, dataset, out, cache=cache, progress=not no_progress, resume=resume)
     if os.environ.get("RANK", "0") not in ("", "0"):
         return  # rank 0 reports for everyone

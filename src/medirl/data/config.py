@@ -18,6 +18,10 @@ class DataConfig(StrictModel):
     split_rule: Literal["paper", "random"] = Field(
         "paper", description="for videos without a dataset-defined split: 'paper' = 70/10/20 within each driving task, 'random' = 70/10/20 overall"
     )
+    split_fractions: tuple[float, float, float] = Field(
+        (0.7, 0.1, 0.2), description="train/val/test fractions of the computed split (loaders that take it: deng2016); "
+        "e.g. (0.9, 0.1, 0.0) to train for use on every video but a validation part"
+    )
     options: dict[str, Any] = Field(
         default_factory=dict, description="loader options, e.g. {observers: non_drivers} for deng2016, {frames: DIR} for eyecar"
     )

@@ -111,6 +111,9 @@ class BenchmarkConfig(StrictModel):
 
     name: str = Field("benchmark", description="name of the benchmark (titles, run folder)")
     description: str = Field("", description="one line shown in the report")
+    preset: str | None = Field(
+        None, description="training preset (src/medirl/resources/presets/<name>.yaml, e.g. single_frame_maps) that lies "
+                          "beneath the medirl section, so the benchmark trains what `medirl train` trains on that data")
     medirl: MedirlConfig = Field(default_factory=MedirlConfig, description="base config of every MEDIRL variant")
     train: list[DatasetSpec] = Field(default_factory=list, description="datasets MEDIRL is trained on (train/val splits)")
     test: list[DatasetSpec] = Field(..., min_length=1, description="datasets scored; one table each")
@@ -176,5 +179,15 @@ class BenchmarkConfig(StrictModel):
 
 
 def load_benchmark_config(files: Sequence[Path] = (), overrides: Sequence[str] = ()) -> BenchmarkConfig:
-    """A benchmark config from YAML ``files`` (merged in order) and ``KEY=VALUE`` overrides."""
-    return build_config(BenchmarkConfig, files, overrides)
+    """A benchmark config from YAML ``files`` (merged in order) and ``KEY=VALUE`` overrides.
+
+    A ``preset`` is merged beneath the ``medirl`` section (the files and overrides win over it).
+    """
+    from medirl.config.base import read_yaml, unaliased
+    from medirl.config.presets import preset_path
+
+    config = build_config(BenchmarkConfig, files, overrides)
+    if config.preset is None:
+        return config
+    preset = unaliased(read_yaml(preset_path(config.preset)))
+    return build_config(BenchmarkConfig, files, overrides, base={"medirl": preset})

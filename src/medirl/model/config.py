@@ -38,6 +38,10 @@ class ModelConfig(StrictModel):
     coord_maps: bool = Field(
         True, description="join row/column coordinate maps to every conv layer's input (our extension; false = the paper's net)"
     )
+    prior_map: bool = Field(
+        False, description="join the training frames' mean map on the grid (log, standardised over cells; learned by the "
+        "trainer, stored in the checkpoint) to every conv layer's input, beside the coordinate maps (our extension)"
+    )
     disabled_groups: list[str] = Field(
         default_factory=list, description="feature groups masked to zero at the reward net input (Table 4 ablations)"
     )

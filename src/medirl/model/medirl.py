@@ -79,7 +79,11 @@ class MedirlModel(nn.Module):
             speed_scale_kmh=config.speed_scale_kmh,
             kernel_size=config.kernel_size,
             coord_maps=config.coord_maps,
+            side_maps=1 if config.prior_map else 0,
         )
+        if config.prior_map:
+            # Learned by the trainer from its maps (set_prior), so saved with the weights.
+            self.register_buffer("prior", torch.zeros(1, 1, *self.grid))
         self._mdps: dict[tuple[int, int], GridMDP] = {}
 
     @classmethod
@@ -121,13 +125,40 @@ class MedirlModel(nn.Module):
         self.get_buffer("input_mean").copy_(mean.view(1, C, 1, 1))
         self.get_buffer("input_std").copy_(std.view(1, C, 1, 1))
 
+    def set_prior(self, mean_map: torch.Tensor) -> None:
+        """The prior side map (``model.prior_map``) from the training frames' mean map ``[n, m]`` (>= 0, sum > 0).
+
+        Stored as ``log(p + eps)`` standardised over the cells (eps = 1e-3 / cells keeps empty cells finite).
+        """
+        if not self.config.prior_map:
+            raise ValueError("model.prior_map is off; the model keeps no prior map")
+        if mean_map.shape != self.grid:
+            raise ValueError(f"prior map must be {list(self.grid)}, got {list(mean_map.shape)}")
+        p = mean_map.double()
+        if not bool(torch.isfinite(p).all()) or bool((p < 0).any()) or not float(p.sum()) > 0:
+            raise ValueError("prior map must be finite, non-negative and not all zero")
+        p = p / p.sum()
+        logp = torch.log(p + 1e-3 / p.numel())
+        z = (logp - logp.mean()) / logp.std(unbiased=False).clamp_min(1e-6)
+        self.get_buffer("prior").copy_(z.view(1, 1, *self.grid).float())
+
+    def side_maps(self, grid: tuple[int, int]) -> torch.Tensor | None:
+        """The side maps of the reward net on ``grid`` (the prior, bilinearly resized off its own grid), or None."""
+        if not self.config.prior_map:
+            return None
+        prior = self.get_buffer("prior")
+        if tuple(prior.shape[-2:]) != tuple(grid):
+            prior = nn.functional.interpolate(prior, size=grid, mode="bilinear", align_corners=True)
+        return prior
+
     def reward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
         """Reward ``[B, S, A]`` of foveated states ``O [B, C, n, m]`` (standardised, then disabled groups zeroed)."""
         if self.config.input_norm == "standardise":
             # Raw, a sparse 0/1 map (U: non-zero in under 1 % of the cells) beside dense backbone channels (std ~2.5)
             # needs a weight many times its initial size, more than Adam moves it before early stopping.
             O = (O - self.get_buffer("input_mean")) / self.get_buffer("input_std")
-        reward: torch.Tensor = self.reward_net(O * self.get_buffer("input_mask"), task, speed_kmh)
+        side = self.side_maps((int(O.shape[-2]), int(O.shape[-1])))
+        reward: torch.Tensor = self.reward_net(O * self.get_buffer("input_mask"), task, speed_kmh, side)
         return reward
 
     def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:

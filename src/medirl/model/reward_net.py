@@ -64,6 +64,7 @@ class RewardNet(nn.Module):
         speed_scale_kmh: float = 100.0,
         kernel_size: int = 3,
         coord_maps: bool = False,
+        side_maps: int = 0,
     ) -> None:
         super().__init__()
         if kernel_size % 2 != 1:
@@ -74,7 +75,8 @@ class RewardNet(nn.Module):
         self.use_speed = use_speed
         self.speed_scale_kmh = speed_scale_kmh
         self.coord_maps = coord_maps
-        side = n_tasks + (2 if coord_maps else 0)  # maps joined to every layer's input
+        self.side_maps = side_maps
+        side = n_tasks + (2 if coord_maps else 0) + side_maps  # maps joined to every layer's input
         self.speed_fc = nn.Linear(2, speed_features) if use_speed else None
         self.convs = nn.ModuleList()
         self.norms = nn.ModuleList()
@@ -85,14 +87,23 @@ class RewardNet(nn.Module):
             width = out
         self.head = nn.Conv2d(width + side, n_actions, 1)
 
-    def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
-        """Reward ``[B, n*m, A]`` of state ``O [B, C, n, m]``, task ``[B]`` int64, speed ``[B]`` km/h."""
+    def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None,
+                side: torch.Tensor | None = None) -> torch.Tensor:
+        """Reward ``[B, n*m, A]`` of state ``O [B, C, n, m]``, task ``[B]`` int64, speed ``[B]`` km/h.
+
+        ``side [B or 1, side_maps, n, m]``: further maps joined to every layer's input (e.g. a prior map).
+        """
         if O.dim() != 4 or O.shape[1] != self.in_channels:
             raise ValueError(f"RewardNet expects O [B, {self.in_channels}, n, m], got {tuple(O.shape)}")
         B, _, n, m = O.shape
         tmap = task_maps(task.reshape(B).to(O.device), self.n_tasks, (n, m), O.dtype)
         if self.coord_maps:
             tmap = torch.cat((tmap, coordinate_maps(B, (n, m), O.dtype, O.device)), dim=1)
+        if self.side_maps:
+            if side is None or side.dim() != 4 or side.shape[1] != self.side_maps or side.shape[-2:] != (n, m):
+                raise ValueError(f"RewardNet expects side maps [B, {self.side_maps}, {n}, {m}], got "
+                                 f"{None if side is None else tuple(side.shape)}")
+            tmap = torch.cat((tmap, side.to(O.dtype).expand(B, -1, -1, -1)), dim=1)
         x = O
         if self.speed_fc is not None:
             speed = speed_kmh if speed_kmh is not None else torch.full((B,), float("nan"), device=O.device)

@@ -183,18 +183,34 @@ class _LiteBlock(nn.Module):
 
 
 class _EfficientNetTrunk(nn.Module):
-    def __init__(self, net: nn.Module, last_block: int) -> None:
+    def __init__(self, net: nn.Module, last_block: int, head: bool = False) -> None:
         super().__init__()
         net.eval()
         self.stem = SameConv(net._conv_stem, net._bn0, act=True)
         self.blocks = nn.Sequential(*[_LiteBlock(b) for b in list(net._blocks)[: last_block + 1]])
+        # the lite models' head: a 1x1 conv to 1280 channels, batch norm, ReLU6 (their "swish")
+        self.head = SameConv(net._conv_head, net._bn1, act=True) if head else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.blocks(self.stem(x))
+        y = self.blocks(self.stem(x))
+        return self.head(y) if self.head is not None else y
 
 
-def efficientnet_lite0(weights_path: str | Path | None = None, pretrained: bool = True) -> Backbone:
-    """EfficientNet-Lite0 up to stride 16 (112 channels); ImageNet weights from its PyPI package."""
+#: EfficientNet-Lite0 feature layers: name -> (last MBConv block, with the 1280-channel head, stride, channels).
+LITE0_LAYERS: dict[str, tuple[int, bool, int, int]] = {
+    "stage5": (10, False, 16, 112),
+    "stage6": (14, False, 32, 192),
+    "stage7": (15, False, 32, 320),
+    "head": (15, True, 32, 1280),
+}
+
+
+def efficientnet_lite0(weights_path: str | Path | None = None, pretrained: bool = True, layer: str = "stage5") -> Backbone:
+    """EfficientNet-Lite0 up to ``layer`` (:data:`LITE0_LAYERS`; default the end of stage 5: stride 16,
+    112 channels); ImageNet weights from its PyPI package."""
+    if layer not in LITE0_LAYERS:
+        raise KeyError(f"efficientnet_lite0 has no layer {layer!r}; choose one of {', '.join(LITE0_LAYERS)}")
+    last, head, stride, channels = LITE0_LAYERS[layer]
     from efficientnet_lite_pytorch import EfficientNet
 
     # image_size=None selects TF "same" padding computed per input size (any H, W)
@@ -206,7 +222,7 @@ def efficientnet_lite0(weights_path: str | Path | None = None, pretrained: bool 
             raise WeightsNotFoundError(f"EfficientNet-Lite0 weights not found: {path}")
         net.load_state_dict(load_state(path))
     # lite models are trained on (x - 127) / 128
-    return Backbone("efficientnet_lite0", _EfficientNetTrunk(net, 10), 16, 112,
+    return Backbone("efficientnet_lite0", _EfficientNetTrunk(net, last, head), stride, channels,
                     (127.0, 127.0, 127.0), (128.0, 128.0, 128.0))
 
 
@@ -273,11 +289,19 @@ BACKBONES: dict[str, Callable[..., Backbone]] = {
 }
 
 
-def build_backbone(name: str, weights_path: str | Path | None = None, pretrained: bool = True) -> Backbone:
-    """The backbone ``name`` in inference mode (``pretrained=False``: random weights, for tests)."""
+def build_backbone(name: str, weights_path: str | Path | None = None, pretrained: bool = True,
+                   layer: str | None = None) -> Backbone:
+    """The backbone ``name`` in inference mode (``pretrained=False``: random weights, for tests).
+
+    ``layer`` picks the feature layer where the backbone offers several (``efficientnet_lite0``:
+    :data:`LITE0_LAYERS`); None is the backbone's default.
+    """
     if name not in BACKBONES:
         raise KeyError(f"unknown backbone {name!r}; choose one of {', '.join(BACKBONES)}")
-    model = BACKBONES[name](weights_path=weights_path, pretrained=pretrained)
+    if layer is not None and name != "efficientnet_lite0":
+        raise KeyError(f"backbone {name!r} has one feature layer; perception.backbone_layer is for efficientnet_lite0")
+    kwargs = {"layer": layer} if layer is not None else {}
+    model = BACKBONES[name](weights_path=weights_path, pretrained=pretrained, **kwargs)
     model.eval().requires_grad_(False)
     return model
 

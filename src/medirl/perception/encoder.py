@@ -106,7 +106,7 @@ class Encoder:
         self.channels = self.groups["S"].stop
         self.device = torch.device(cfg.device)
         # channels-last runs the depthwise convolutions ~30 % faster on CPU (oneDNN)
-        self.backbone = (backbone or build_backbone(cfg.backbone, cfg.backbone_weights, cfg.pretrained)).to(
+        self.backbone = (backbone or build_backbone(cfg.backbone, cfg.backbone_weights, cfg.pretrained, cfg.backbone_layer)).to(
             self.device, memory_format=torch.channels_last)
         if self.backbone.native_channels < cfg.x_channels:
             raise ValueError(f"perception.x_channels={cfg.x_channels} exceeds backbone {cfg.backbone}'s "

@@ -62,6 +62,10 @@ class TrainConfig(StrictModel):
         "top", description="cells fixated in the state of map-only frames: the top cells of the grid map, or seeded draws"
     )
     map_teacher_fixations: int = Field(3, ge=1, description="teacher cells per map-only frame")
+    augment_flip: bool = Field(
+        False, description="mirror each training sequence left to right with probability 1/2 (seeded per epoch): "
+        "features, maps and fixated cells (our addition; docs/method.md, Training)"
+    )
     start: Literal["centre", "previous"] = Field(
         "centre", description="where the eye starts on each frame: the centre, or the previous frame's last fixation"
     )

@@ -118,8 +118,15 @@ class StepBuilder:
             row = sl.stop
         return out
 
-    def build(self, samples: Sequence[Sample]) -> Steps:
+    def build(self, samples: Sequence[Sample], flips: Sequence[bool] | None = None) -> Steps:
+        """The steps of ``samples``; ``flips[i]`` mirrors sample ``i`` left to right (features, maps and cells).
+
+        Mirroring is the flip augmentation of ``train.augment_flip``: the features of a mirrored
+        frame are taken to be the mirrored features (the backbones were trained with flips).
+        """
         n, m = self.grid
+        if flips is not None and len(flips) != len(samples):
+            raise ValueError(f"{len(flips)} flips for {len(samples)} samples")
         centre = np.array([n // 2, m // 2], dtype=np.int64)
         states: list[torch.Tensor] = []
         task: list[int] = []
@@ -130,7 +137,11 @@ class StepBuilder:
         map_rows: list[int] = []
         maps: list[np.ndarray] = []
         stacks = self._read(samples)
-        for sample, stack in zip(samples, stacks, strict=True):
+        for i, (sample, stack) in enumerate(zip(samples, stacks, strict=True)):
+            flip = bool(flips[i]) if flips is not None else False
+            if flip:
+                stack = FeatureStack(H=stack.H.flip(-1), L=stack.L.flip(-1), groups=stack.groups, task=stack.task,
+                                     speed_kmh=stack.speed_kmh, lane_change=stack.lane_change, signal=stack.signal)
             O = stack.L[0].clone()
             A = torch.zeros(n, m)
             last: np.ndarray | None = None
@@ -141,13 +152,18 @@ class StepBuilder:
                 else:
                     cells = target.cells.get(sample.observer, np.zeros((0, 2), np.int64))
                     demonstrated = True
+                grid_map = target.grid_map
+                if flip:
+                    cells = np.stack([cells[:, 0], m - 1 - cells[:, 1]], axis=1) if len(cells) else cells
+                    if grid_map is not None:
+                        grid_map = np.ascontiguousarray(grid_map.reshape(n, m)[:, ::-1].reshape(-1))
                 H = stack.H[t]
                 if self.carry == "acuity" and t > 0:
                     A = self.memory * A
                     O = render_state(H, stack.L[t], A)
                 here = last if (self.config.start == "previous" and last is not None) else centre
                 O, A = self._fixate(O, A, H, here)
-                has_map = self.use_map and target.grid_map is not None
+                has_map = self.use_map and grid_map is not None
                 for k in range(max(len(cells), 1)):
                     nxt = cells[k] if k < len(cells) else None
                     wants_nll = self.use_nll and demonstrated and nxt is not None
@@ -163,9 +179,9 @@ class StepBuilder:
                             nll_rows.append(row)
                             trajectories.append(self._trajectory(here_s, int(nxt[0]) * m + int(nxt[1])))
                         if has_map:
-                            assert target.grid_map is not None
+                            assert grid_map is not None
                             map_rows.append(row)
-                            maps.append(target.grid_map)
+                            maps.append(grid_map)
                     if nxt is not None:
                         O, A = self._fixate(O, A, H, nxt)
                         here = nxt

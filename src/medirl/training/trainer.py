@@ -220,15 +220,29 @@ def input_statistics(cache: FeatureCache, videos: Sequence[str]) -> tuple[torch.
     return mean.float(), std.float()
 
 
-def build_model(config: MedirlConfig, cache: FeatureCache, videos: Sequence[str] = ()) -> MedirlModel:
+def mean_grid_map(data: TrainingData, videos: Sequence[str]) -> torch.Tensor:
+    """``[n, m]`` mean of the grid maps of every frame with a map of ``videos`` (each map weighs one)."""
+    maps = [t.grid_map for v in videos for t in data.videos[v].frames.values() if t.grid_map is not None]
+    if not maps:
+        raise ValueError("model.prior_map needs training frames with maps; these videos have none")
+    return torch.from_numpy(np.mean(np.stack(maps), axis=0).reshape(data.grid))
+
+
+def build_model(config: MedirlConfig, cache: FeatureCache, videos: Sequence[str] = (),
+                data: TrainingData | None = None) -> MedirlModel:
     """The model for a cache's channels, groups and grid, initialised from ``train.seed``.
 
-    With ``model.input_norm=standardise`` its input statistics come from ``videos`` of the cache.
+    With ``model.input_norm=standardise`` its input statistics come from ``videos`` of the cache,
+    with ``model.prior_map`` its prior from their maps in ``data``.
     """
     torch.manual_seed(config.train.seed)
     model = MedirlModel(config.model, cache.channels, cache.groups, grid=cache.grid, irl=config.irl)
     if config.model.input_norm == "standardise":
         model.set_input_statistics(*input_statistics(cache, videos))
+    if config.model.prior_map:
+        if data is None:
+            raise ValueError("model.prior_map: build_model needs the training data")
+        model.set_prior(mean_grid_map(data, videos))
     return model
 
 
@@ -285,7 +299,7 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         atomic_write_text(out / "training_data.json", json.dumps(data.report, indent=2) + "\n")
         log.info("training data: %s", data.report)
 
-    model = build_model(config, fc, sorted({s.video for s in data.samples["train"]}))
+    model = build_model(config, fc, sorted({s.video for s in data.samples["train"]}), data)
     if tc.sync_batchnorm:
         global_batchnorm(model)
     model.to(info.device)
@@ -332,9 +346,12 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         sums = np.zeros(6)
         bar = tqdm(batches, desc=f"epoch {epoch}/{tc.epochs}", unit="batch", disable=not (progress and info.is_main),
                    leave=False)
+        flip_rng = np.random.default_rng([tc.seed & 0xFFFFFFFF, epoch, 1])
+        flips = flip_rng.random(len(train_samples)) < 0.5 if tc.augment_flip else None
         for idx in bar:
             batch = [train_samples[int(i)] for i in idx]
-            steps = builder.build(share(batch, info.rank, info.world)).to(info.device)
+            batch_flips = None if flips is None else share([bool(flips[int(i)]) for i in idx], info.rank, info.world)
+            steps = builder.build(share(batch, info.rank, info.world), batch_flips).to(info.device)
             parts = batch_loss(net, model, steps, tc, len(batch), info.world)
             opt.zero_grad(set_to_none=True)
             parts.loss.backward()  # type: ignore[no-untyped-call]

@@ -50,6 +50,10 @@ DATASETS: dict[str, Callable[..., IndexedDataset]] = {
     "synthetic": _open_synthetic,
 }
 
+#: name -> the training preset its kind of data needs (``src/medirl/resources/presets/<preset>.yaml``), applied by
+#: ``medirl train`` beneath ``--config`` and ``--set`` (docs/results.md, "Defaults for one-frame, map-only data")
+PRESETS: dict[str, str] = {"deng2016": "single_frame_maps"}
+
 _SIGNATURES: dict[str, Callable[..., IndexedDataset]] = {**DATASETS, "generic": open_generic, "synthetic": open_generic}
 
 
@@ -59,6 +63,16 @@ def dataset_options(name: str) -> dict[str, Any]:
         raise ValueError(f"unknown dataset {name!r}; expected one of {', '.join(DATASETS)}")
     params = inspect.signature(_SIGNATURES[name]).parameters
     return {p.name: p.default for p in params.values() if p.kind is p.KEYWORD_ONLY and p.name != "name"}
+
+
+def preset_file(name: str) -> Path | None:
+    """The YAML file of dataset ``name``'s training preset, or None where its data needs none."""
+    if name not in DATASETS:
+        raise ValueError(f"unknown dataset {name!r}; expected one of {', '.join(DATASETS)}")
+    from medirl.config.presets import preset_path
+
+    preset = PRESETS.get(name)
+    return preset_path(preset) if preset is not None else None
 
 
 def open_dataset(name: str, root: str | Path, **options: Any) -> IndexedDataset:
@@ -78,8 +92,8 @@ def open_configured(
 ) -> IndexedDataset:
     """Open the dataset a ``data`` config section names (``name``/``root`` override it).
 
-    Loader options are ``data.options`` updated by ``options``; ``data.split_seed`` and
-    ``data.split_rule`` apply unless given there.
+    Loader options are ``data.options`` updated by ``options``; ``data.split_seed``,
+    ``data.split_rule`` and (where the loader takes it) ``data.split_fractions`` apply unless given there.
     """
     dataset = name or data_cfg.dataset
     where = root if root is not None else data_cfg.root
@@ -87,7 +101,8 @@ def open_configured(
         raise ValueError(f"dataset {dataset!r}: no root folder (give one, or set data.root)")
     merged: dict[str, Any] = {**data_cfg.options, **options}
     accepted = dataset_options(dataset)
-    for key, value in (("split_seed", data_cfg.split_seed), ("split_rule", data_cfg.split_rule)):
+    for key, value in (("split_seed", data_cfg.split_seed), ("split_rule", data_cfg.split_rule),
+                       ("split_fractions", tuple(data_cfg.split_fractions))):
         if key in accepted:
             merged.setdefault(key, value)
     return open_dataset(dataset, where, **merged)
@@ -95,6 +110,7 @@ def open_configured(
 
 __all__ = [
     "DATASETS",
+    "PRESETS",
     "DatasetFormatError",
     "IndexedDataset",
     "IndexedVideo",
@@ -102,4 +118,5 @@ __all__ = [
     "dataset_options",
     "open_configured",
     "open_dataset",
+    "preset_file",
 ]

@@ -83,10 +83,11 @@ def open_deng2016(
     observers: str = "drivers",
     split_seed: int = 0,
     split_rule: str = "paper",
+    split_fractions: tuple[float, float, float] = (0.7, 0.1, 0.2),
 ) -> IndexedDataset:
     """Open the traffic-image set; ``observers`` is ``drivers`` (top-down) or ``non_drivers`` (bottom-up).
 
-    No published split: 70/10/20 by image, seeded (all images have unknown task).
+    No published split: ``split_fractions`` (default 70/10/20) by image, seeded (all images have unknown task).
     Images without a map file are skipped and reported (``missing_fixation_map``).
     """
     root = Path(root)
@@ -105,5 +106,7 @@ def open_deng2016(
         entries.append(VideoEntry(name=name, open=_DengOpener(name, image, mat, observers, report)))
     return IndexedDataset(
         "deng2016", root, entries, report, split_seed=split_seed, split_rule=split_rule,
-        options={"observers": observers, "split_seed": split_seed, "split_rule": split_rule},
+        split_fractions=tuple(split_fractions),  # type: ignore[arg-type]
+        options={"observers": observers, "split_seed": split_seed, "split_rule": split_rule,
+                 "split_fractions": list(split_fractions)},
     )
