@@ -89,3 +89,31 @@ def test_rng_state_round_trip() -> None:
     torch.testing.assert_close(again[0], draws[0])
     np.testing.assert_array_equal(again[1], draws[1])
     assert again[2] == draws[2]
+
+
+def test_readout_trains_saves_and_predicts_its_softmax_map(tiny_set: TinySet, tmp_path: Path) -> None:
+    from medirl.model.predict import ReadoutPredictor, make_predictor
+    from medirl.model.readout import ReadoutModel
+    from medirl.perception.cache import FeatureCache
+
+    result = _run(tiny_set, tmp_path / "run", "model.kind=readout", "train.epochs=12", "train.augment_flip=true",
+                  "model.prior_map=true", "train.schedule.lr_start=0.005", "train.schedule.lr_peak=0.005",
+                  "train.schedule.warmup_epochs=0")
+    kld = [row["train_kld"] for row in result.history]
+    assert kld[-1] < 0.6 * kld[0], kld
+    assert all(row["train_nll"] != row["train_nll"] for row in result.history)  # no NLL term: NaN
+    model, card = load_checkpoint(tmp_path / "run" / "last.safetensors")
+    assert isinstance(model, ReadoutModel) and card["kind"] == "readout" and card["model"]["kind"] == "readout"
+    predictor = make_predictor(model)
+    assert isinstance(predictor, ReadoutPredictor)
+    fc = FeatureCache(tiny_set.cache)
+    video = fc.videos()[0]
+    stack = fc.read(video, [0, 1])
+    preds = list(predictor.predict_video((stack.select(i) for i in range(2)), (48, 64)))
+    with torch.no_grad():
+        expect = torch.exp(model(stack.H, stack.task, stack.speed_kmh)).numpy()
+    for i, pred in enumerate(preds):
+        np.testing.assert_allclose(pred.grid_map.ravel(), expect[i], rtol=1e-5, atol=1e-7)
+        peak = int(np.argmax(expect[i]))
+        assert pred.cells == [(peak // 8, peak % 8)]
+        assert pred.attention.shape == (48, 64) and pred.attention.sum() == pytest.approx(1.0, abs=1e-5)

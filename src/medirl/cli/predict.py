@@ -88,8 +88,9 @@ def _encoded(frames: Iterator[Any], video: str, encoder: Any, cache: Any, batch:
 
 
 @click.command("predict")
-@click.option("--checkpoint", required=True, type=click.Path(exists=True, path_type=Path),
-              help="A .safetensors checkpoint (with its .json card) or a training run directory (best.safetensors).")
+@click.option("--checkpoint", default=None, type=click.Path(exists=True, path_type=Path),
+              help="A .safetensors checkpoint (with its .json card) or a training run directory (best.safetensors). "
+                   "Default: the model in the box (src/medirl/resources/models, see its MODEL_CARD.md).")
 @click.option("--video", "video_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="A video file, or one image (a one-frame video named after the image).")
 @click.option("--frames", "frames_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
@@ -105,7 +106,7 @@ def _encoded(frames: Iterator[Any], video: str, encoder: Any, cache: Any, batch:
               help="Start point of each scanpath in frame pixels (default: the frame centre).")
 @config_options
 @user_errors
-def predict(checkpoint: Path, video_file: Path | None, frames_dir: Path | None, dataset_name: str | None,
+def predict(checkpoint: Path | None, video_file: Path | None, frames_dir: Path | None, dataset_name: str | None,
             root: Path | None, split: str | None, out: Path, cache_dir: Path | None, start_text: str | None,
             config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
     """Predict fixation sequences and per-frame attention maps with a trained MEDIRL model.
@@ -117,8 +118,8 @@ def predict(checkpoint: Path, video_file: Path | None, frames_dir: Path | None, 
     """
     from tqdm import tqdm
 
-    from medirl.model.checkpoint import load_checkpoint, resolve_checkpoint
-    from medirl.model.predict import PredictionWriter, Predictor
+    from medirl.model.checkpoint import load_checkpoint, read_card, resolve_checkpoint
+    from medirl.model.predict import PredictionWriter, make_predictor
 
     sources = [video_file is not None, frames_dir is not None, dataset_name is not None]
     if sum(sources) != 1:
@@ -128,6 +129,14 @@ def predict(checkpoint: Path, video_file: Path | None, frames_dir: Path | None, 
     if split is not None and dataset_name is None:
         raise click.UsageError("--split needs --dataset")
     start_px = _parse_point(start_text)
+    if checkpoint is None:
+        from medirl.model.packaged import packaged_model
+
+        checkpoint = packaged_model()
+        trained = read_card(checkpoint).get("training_data", {})
+        click.echo(f"model: the packaged {checkpoint.parent.name} ({checkpoint}), trained on "
+                   f"{trained.get('dataset', '?')} ({trained.get('train_sequences', '?')} training and "
+                   f"{trained.get('val_sequences', '?')} validation images); --checkpoint for another")
     weights = resolve_checkpoint(checkpoint)
     run_config = weights.parent / "config.yaml"
     files = ((run_config,) if run_config.is_file() else ()) + tuple(config_files)
@@ -175,7 +184,7 @@ def predict(checkpoint: Path, video_file: Path | None, frames_dir: Path | None, 
         total = one[2]
         sources_iter = iter([one])
 
-    predictor = Predictor(model, cfg.predict)
+    predictor = make_predictor(model, cfg.predict)
     batch = cfg.perception.batch_size
     videos = 0
     tic = time.perf_counter()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import os
 from pathlib import Path
 
@@ -57,7 +58,12 @@ def train(dataset_name: str, root: Path, out: Path, cache: Path | None, resume: 
         return  # rank 0 reports for everyone
     if result.history:
         last = result.history[-1]
-        shown = ", ".join(f"{k}={v:.4f}" for k, v in last.items() if k.startswith(("train_", "val_")))
+        shown = ", ".join(f"{k}={v:.4f}" for k, v in last.items()
+                          if k.startswith(("train_", "val_")) and not (k == "train_nll" and math.isnan(v)))
+        if math.isnan(last.get("train_nll", math.nan)):
+            shown += " (no NLL term: " + ("the readout has none" if config.model.kind == "readout" else
+                                          "no fixation order in these data, map loss only" if "nll" in
+                                          config.train.losses else "train.losses has no nll") + ")"
         click.echo(f"epoch {int(last['epoch'])}: {shown}")
     best = f"{result.best} (epoch {result.best_epoch})" if result.best is not None else "none"
     click.echo(f"trained {result.epochs_run} epochs{' (early stop)' if result.stopped_early else ''}; "

@@ -76,11 +76,13 @@ class ModelSpec(StrictModel):
     """One row of the tables: a MEDIRL variant or a baseline."""
 
     name: str = Field(..., description="row name in the tables, e.g. medirl, center_bias")
-    kind: Literal["medirl", "baseline"] = Field(..., description="medirl: trained (or loaded) MEDIRL; baseline: a medirl.eval.baselines map")
+    kind: Literal["medirl", "readout", "baseline"] = Field(
+        ..., description="medirl: trained (or loaded) MEDIRL; readout: the supervised readout of the same features, "
+                         "trained in the same run and folds (medirl.model.readout); baseline: a medirl.eval.baselines map")
     baseline: str | None = Field(None, description="baseline name in medirl.eval.baselines.BASELINES (default: name)")
     options: dict[str, Any] = Field(default_factory=dict, description="keyword options of the baseline")
     checkpoint: str | None = Field(None, description="medirl: an existing .safetensors checkpoint or run folder (no training)")
-    set: list[str] = Field(default_factory=list, description="medirl: KEY=VALUE overrides of the medirl section for this variant")
+    set: list[str] = Field(default_factory=list, description="medirl, readout: KEY=VALUE overrides of the medirl section for this variant")
 
     @model_validator(mode="after")
     def _check(self) -> ModelSpec:
@@ -91,7 +93,7 @@ class ModelSpec(StrictModel):
             if name not in BASELINES:
                 raise ValueError(f"model {self.name!r}: unknown baseline {name!r}; expected one of {', '.join(BASELINES)}")
             if self.checkpoint or self.set:
-                raise ValueError(f"model {self.name!r}: checkpoint/set are for kind=medirl")
+                raise ValueError(f"model {self.name!r}: checkpoint/set are for kind=medirl or readout")
         elif self.baseline or self.options:
             raise ValueError(f"model {self.name!r}: baseline/options are for kind=baseline")
         return self
@@ -161,7 +163,7 @@ class BenchmarkConfig(StrictModel):
         names = [m.name for m in self.models]
         if len(set(names)) != len(names):
             raise ValueError(f"models: names must be distinct, got {names}")
-        needs_training = [m.name for m in self.models if m.kind == "medirl" and m.checkpoint is None]
+        needs_training = [m.name for m in self.models if m.kind != "baseline" and m.checkpoint is None]
         if needs_training and not self.train:
             raise ValueError(f"models {needs_training} are trained, but no train datasets are given")
         return self

@@ -111,7 +111,7 @@ def baseline_source(name: str, label: str | None = None, train_mean: np.ndarray 
 
 
 class MedirlSource:
-    """A MEDIRL checkpoint run through :class:`medirl.model.predict.Predictor` on cached features.
+    """A MEDIRL (or readout) checkpoint run through :func:`medirl.model.predict.make_predictor` on cached features.
 
     The predictor sees every frame of a video in order (the foveated state carries over)
     and makes maps at map size (its one-patch Gaussian scales with the size; an explicit
@@ -124,7 +124,7 @@ class MedirlSource:
 
     def __init__(self, name: str, model: Any, cache: Any, predict: Any, writer: Any = None,
                  frame_sizes: dict[str, tuple[int, int]] | None = None, read_batch: int = 32) -> None:
-        from medirl.model.predict import Predictor
+        from medirl.model.predict import make_predictor
 
         self.name = name
         self.model = model
@@ -134,7 +134,7 @@ class MedirlSource:
         self.needs_image = writer is not None and bool(getattr(predict, "write_video", False))
         self.frame_sizes = frame_sizes or {}
         self.read_batch = read_batch
-        self._predictor_cls = Predictor
+        self._make_predictor = make_predictor
         self.frames = 0
         self.seconds = 0.0
         self._it: Iterator[Any] | None = None
@@ -154,7 +154,7 @@ class MedirlSource:
         size = self.frame_sizes.get(video)
         if cfg.sigma_px is not None and size is not None:
             cfg = cfg.model_copy(update={"sigma_px": cfg.sigma_px * shape[1] / size[1]})
-        self._predictor = self._predictor_cls(self.model, cfg)
+        self._predictor = self._make_predictor(self.model, cfg)
         self._it = self._predictor.predict_video(self._stacks(video), shape)
         self._video, self._fps, self._shape = video, fps, shape
 

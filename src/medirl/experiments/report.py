@@ -297,7 +297,7 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
     parts: dict[str, list[str]] = {k: [] for k, _ in SECTIONS}
     frames = pd.read_csv(info["frames_csv"])
     prepared = Path(info["prepared"])
-    medirl_names = [m.name for m in bench.models if m.kind == "medirl"]
+    medirl_names = [m.name for m in bench.models if m.kind != "baseline"]
     baselines = [m for m in bench.models if m.kind == "baseline"]
     main = medirl_names[0] if medirl_names else None
     pred_dir = Path(info["predictions"][main]) if main and main in info.get("predictions", {}) else None

@@ -85,8 +85,9 @@ class BenchmarkResult:
 
 
 def variant_config(base: MedirlConfig, model: ModelSpec) -> MedirlConfig:
-    """The medirl config of one MEDIRL variant: the benchmark's section plus the model's ``set``."""
-    return build_config(MedirlConfig, (), model.set, base=base.model_dump(mode="json"))
+    """The medirl config of one learned row: the benchmark's section plus the model's ``set`` (a readout's kind first)."""
+    kind = ["model.kind=readout"] if model.kind == "readout" else []
+    return build_config(MedirlConfig, (), [*kind, *model.set], base=base.model_dump(mode="json"))
 
 
 class BenchmarkRunner:
@@ -143,8 +144,9 @@ class BenchmarkRunner:
 
         return wrap
 
-    def medirl_models(self) -> list[ModelSpec]:
-        return [m for m in self.config.models if m.kind == "medirl"]
+    def learned_models(self) -> list[ModelSpec]:
+        """The rows that are trained (or loaded) models: MEDIRL variants and readouts."""
+        return [m for m in self.config.models if m.kind != "baseline"]
 
     def resolve(self, spec: DatasetSpec) -> ResolvedDataset:
         """Root folder and identity of a dataset (generated synthetic data gets a work folder)."""
@@ -262,7 +264,7 @@ class BenchmarkRunner:
                 self.open(rd)
         for spec in self.config.train:
             rd = self.resolve(spec)
-            for m in self.medirl_models():
+            for m in self.learned_models():
                 if m.checkpoint is not None:
                     continue
                 path = self.train_dir(m, rd)
@@ -275,7 +277,7 @@ class BenchmarkRunner:
             rd = self.resolve(spec)
             prep = self.prepared_dir(rd)
             steps.append(Step("prepare", spec.key, str(prep), "reuse" if (prep / DONE).is_file() else "run"))
-            if self.medirl_models():
+            if self.learned_models():
                 steps.append(Step("encode", f"{spec.key} {spec.split}", str(self.features_dir(rd)), "run",
                                   "videos already complete in the cache are kept"))
             n = rd.splits.get(spec.split)
@@ -410,7 +412,7 @@ class BenchmarkRunner:
             self._tabulate(spec, frames, published, tables, test_info, f"test parts of {folds} folds")
             index["tests"][spec.key] = test_info
             if cfg.cross_dataset:
-                cross.append(frames[frames["variant"].isin([m.name for m in self.medirl_models()])])
+                cross.append(frames[frames["variant"].isin([m.name for m in self.learned_models()])])
         self._cross_tables(cross, tables, index)
         index["steps"] = [asdict(s) for s in self.steps]
         (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
@@ -448,7 +450,7 @@ class BenchmarkRunner:
         if not (cfg.cross_dataset and cross):
             return
         both = pd.concat(cross, ignore_index=True)
-        for m in self.medirl_models():
+        for m in self.learned_models():
             sub = both[both["variant"] == m.name].copy()
             sub["model"] = m.name
             table = cross_dataset_table(sub, cfg.metrics, m.name, [s.key for s in cfg.train],
@@ -479,7 +481,7 @@ class BenchmarkRunner:
         runs: dict[tuple[str, str], Path] = {}
         for spec in cfg.train:
             rd = self.resolve(spec)
-            for m in self.medirl_models():
+            for m in self.learned_models():
                 if m.checkpoint is None:
                     runs[(m.name, spec.key)] = self._train(m, rd)
         tables: dict[str, ResultTable] = {}
@@ -562,12 +564,12 @@ class BenchmarkRunner:
                                          "excluded": result.excluded, "videos": result.n_videos,
                                          "model_seconds": result.model_seconds, "tables": {},
                                          "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)
-                                                         for m in self.medirl_models() if cfg.write_predictions}}
+                                                         for m in self.learned_models() if cfg.write_predictions}}
             split_text = spec.split if self.fold is None else f"{spec.split} (fold {self.fold[0]} of {self.fold[1]})"
             self._tabulate(spec, frames, published, tables, test_info, split_text)
             index["tests"][spec.key] = test_info
             if cfg.cross_dataset:
-                cross.append(frames[frames["variant"].isin([m.name for m in self.medirl_models()])])
+                cross.append(frames[frames["variant"].isin([m.name for m in self.learned_models()])])
         self._cross_tables(cross, tables, index)
         index["steps"] = [asdict(s) for s in self.steps]
         (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")

@@ -29,7 +29,11 @@ from safetensors.torch import load_file, save
 
 from medirl.irl.config import IRLConfig
 from medirl.model.config import ModelConfig
-from medirl.model.medirl import MedirlModel
+from medirl.model.medirl import GridModel, MedirlModel
+from medirl.model.readout import ReadoutModel
+
+#: card "kind" -> model class (cards written before kinds existed are MEDIRL's)
+MODEL_KINDS: dict[str, type[GridModel]] = {"medirl": MedirlModel, "readout": ReadoutModel}
 
 CARD_FORMAT = "medirl-checkpoint"
 CARD_VERSION = 1
@@ -95,7 +99,7 @@ def resolve_checkpoint(path_or_run_dir: str | Path) -> Path:
 
 def save_checkpoint(
     path: str | Path,
-    model: MedirlModel,
+    model: GridModel,
     *,
     encoder_hash: str | None = None,
     training_data: Mapping[str, Any] | None = None,
@@ -115,6 +119,7 @@ def save_checkpoint(
         "version": CARD_VERSION,
         "medirl_version": _package_version(),
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "kind": model.kind,
         "model": model.config.model_dump(mode="json"),
         "irl": model.irl_config.model_dump(mode="json"),
         "feature_channels": model.feature_channels,
@@ -178,8 +183,11 @@ def load_weights(path: Path) -> dict[str, torch.Tensor]:
         raise ValueError(f"{path}: not a valid safetensors file: {exc}") from exc
 
 
-def load_checkpoint(path_or_run_dir: str | Path) -> tuple[MedirlModel, dict[str, Any]]:
-    """Rebuild the model from its card and weights; returns ``(model in eval mode, card)``."""
+def load_checkpoint(path_or_run_dir: str | Path) -> tuple[Any, dict[str, Any]]:
+    """Rebuild the model (:class:`MedirlModel`, or the card's ``kind``) from its card and weights.
+
+    Returns ``(model in eval mode, card)``.
+    """
     weights = resolve_checkpoint(path_or_run_dir)
     card = read_card(weights)
     cpath = card_path(weights)
@@ -190,7 +198,10 @@ def load_checkpoint(path_or_run_dir: str | Path) -> tuple[MedirlModel, dict[str,
         raise ValueError(f"{cpath}: invalid config in model card: {exc}") from exc
     groups = {str(name): slice(int(a), int(b)) for name, (a, b) in card["groups"].items()}
     grid = (int(card["grid"][0]), int(card["grid"][1]))
-    model = MedirlModel(config, int(card["feature_channels"]), groups, grid=grid, irl=irl)
+    kind = str(card.get("kind", "medirl"))
+    if kind not in MODEL_KINDS:
+        raise ValueError(f"{cpath}: unknown model kind {kind!r}; known: {', '.join(MODEL_KINDS)}")
+    model = MODEL_KINDS[kind](config, int(card["feature_channels"]), groups, grid=grid, irl=irl)
     state = load_weights(weights)
     expected = set(model.state_dict())
     missing, unexpected = sorted(expected - set(state)), sorted(set(state) - expected)
@@ -204,7 +215,7 @@ def load_checkpoint(path_or_run_dir: str | Path) -> tuple[MedirlModel, dict[str,
     return model, card
 
 
-def load_model(path_or_run_dir: str | Path) -> MedirlModel:
+def load_model(path_or_run_dir: str | Path) -> Any:
     """The model of a ``.safetensors`` checkpoint or a run directory (its ``best.safetensors``), in eval mode."""
     return load_checkpoint(path_or_run_dir)[0]
 

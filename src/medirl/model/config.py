@@ -16,6 +16,10 @@ GROUP_NAMES: tuple[str, ...] = ("X", "Y", "Z", "G", "M", "U", "D", "S")
 class ModelConfig(StrictModel):
     """Reward network and foveated state (paper Sec. 3.2 and implementation details)."""
 
+    kind: Literal["medirl", "readout"] = Field(
+        "medirl", description="medirl: reward net + soft value iteration (the model); readout: the supervised baseline, "
+        "the same net with one output per cell read out as a softmax map of the sharp features (medirl.model.readout)"
+    )
     conv_channels: list[int] = Field(default_factory=lambda: [52, 34, 20, 20], description="units of the four conv layers")
     kernel_size: int = Field(3, ge=1, description="odd kernel size of the conv layers ('same' zero padding)")
     fovea_radius: float = Field(1.0, gt=0.0, description="radius of the fixation mask E in patches (boundary inclusive)")

@@ -36,14 +36,19 @@ N_TASKS = 3  # len(medirl.data.types.TASKS)
 N_ACTIONS = 7  # GridMDP's action set
 
 
-class MedirlModel(nn.Module):
-    """Reward network plus the (parameter-free) maximum-entropy planner on the patch grid.
+class GridModel(nn.Module):
+    """What every model on the patch grid shares: the feature layout, the input it feeds its net, its prior.
 
     ``config`` is the model section, ``feature_channels`` and ``groups`` describe the
     encoder's :class:`~medirl.perception.features.FeatureStack` channels, ``grid`` the
-    default patch grid ``(n, m)`` (any grid works; the conv net is grid agnostic) and
+    default patch grid ``(n, m)`` (any grid works; the conv nets are grid agnostic) and
     ``irl`` the planner's horizon and discount (default: horizon 30, discount 0.98).
+    :meth:`net_input` masks disabled groups (and standardises, ``model.input_norm``);
+    :meth:`side_maps` is the prior (``model.prior_map``).
     """
+
+    #: what the checkpoint card calls this kind of model
+    kind = "medirl"
 
     def __init__(
         self,
@@ -69,49 +74,9 @@ class MedirlModel(nn.Module):
             # Learned by the trainer from its data, so saved with the weights.
             self.register_buffer("input_mean", torch.zeros(1, feature_channels, 1, 1))
             self.register_buffer("input_std", torch.ones(1, feature_channels, 1, 1))
-        self.reward_net = RewardNet(
-            feature_channels,
-            channels=config.conv_channels,
-            n_tasks=N_TASKS,
-            n_actions=N_ACTIONS,
-            use_speed=config.use_speed,
-            speed_features=config.speed_features,
-            speed_scale_kmh=config.speed_scale_kmh,
-            kernel_size=config.kernel_size,
-            coord_maps=config.coord_maps,
-            side_maps=1 if config.prior_map else 0,
-        )
         if config.prior_map:
             # Learned by the trainer from its maps (set_prior), so saved with the weights.
             self.register_buffer("prior", torch.zeros(1, 1, *self.grid))
-        self._mdps: dict[tuple[int, int], GridMDP] = {}
-
-    @classmethod
-    def from_config(cls, config: MedirlConfig, feature_channels: int, groups: Mapping[str, slice]) -> MedirlModel:
-        """The model of a root config: its ``model`` and ``irl`` sections and the perception grid."""
-        grid = (config.perception.grid_rows, config.perception.grid_cols)
-        return cls(config.model, feature_channels, groups, grid=grid, irl=config.irl)
-
-    @property
-    def horizon(self) -> int:
-        return self.irl_config.horizon
-
-    @property
-    def discount(self) -> float:
-        return self.irl_config.discount
-
-    def mdp(self, grid: tuple[int, int] | None = None) -> GridMDP:
-        """The grid MDP of ``grid`` (default: the model's), built once and cached."""
-        key = self.grid if grid is None else (int(grid[0]), int(grid[1]))
-        if key not in self._mdps:
-            self._mdps[key] = GridMDP(*key)
-        return self._mdps[key]
-
-    def _grid_of(self, states: int, grid: tuple[int, int] | None) -> tuple[int, int]:
-        g = self.grid if grid is None else grid
-        if g[0] * g[1] != states:
-            raise ValueError(f"{states} states do not match grid {g}; pass grid=(n, m)")
-        return g
 
     def set_input_statistics(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         """Per-channel ``mean [C]`` and ``std [C]`` (> 0) of the training features (``input_norm=standardise``)."""
@@ -151,14 +116,72 @@ class MedirlModel(nn.Module):
             prior = nn.functional.interpolate(prior, size=grid, mode="bilinear", align_corners=True)
         return prior
 
-    def reward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
-        """Reward ``[B, S, A]`` of foveated states ``O [B, C, n, m]`` (standardised, then disabled groups zeroed)."""
+    def net_input(self, O: torch.Tensor) -> torch.Tensor:
+        """``O [B, C, n, m]`` as the net sees it: standardised (``input_norm``), disabled groups zeroed."""
         if self.config.input_norm == "standardise":
             # Raw, a sparse 0/1 map (U: non-zero in under 1 % of the cells) beside dense backbone channels (std ~2.5)
             # needs a weight many times its initial size, more than Adam moves it before early stopping.
             O = (O - self.get_buffer("input_mean")) / self.get_buffer("input_std")
+        return O * self.get_buffer("input_mask")
+
+
+class MedirlModel(GridModel):
+    """Reward network plus the (parameter-free) maximum-entropy planner on the patch grid (see :class:`GridModel`)."""
+
+    def __init__(
+        self,
+        config: ModelConfig,
+        feature_channels: int,
+        groups: Mapping[str, slice],
+        grid: tuple[int, int] = (12, 15),
+        irl: IRLConfig | None = None,
+    ) -> None:
+        super().__init__(config, feature_channels, groups, grid, irl)
+        self.reward_net = RewardNet(
+            feature_channels,
+            channels=config.conv_channels,
+            n_tasks=N_TASKS,
+            n_actions=N_ACTIONS,
+            use_speed=config.use_speed,
+            speed_features=config.speed_features,
+            speed_scale_kmh=config.speed_scale_kmh,
+            kernel_size=config.kernel_size,
+            coord_maps=config.coord_maps,
+            side_maps=1 if config.prior_map else 0,
+        )
+        self._mdps: dict[tuple[int, int], GridMDP] = {}
+
+    @classmethod
+    def from_config(cls, config: MedirlConfig, feature_channels: int, groups: Mapping[str, slice]) -> MedirlModel:
+        """The model of a root config: its ``model`` and ``irl`` sections and the perception grid."""
+        grid = (config.perception.grid_rows, config.perception.grid_cols)
+        return cls(config.model, feature_channels, groups, grid=grid, irl=config.irl)
+
+    @property
+    def horizon(self) -> int:
+        return self.irl_config.horizon
+
+    @property
+    def discount(self) -> float:
+        return self.irl_config.discount
+
+    def mdp(self, grid: tuple[int, int] | None = None) -> GridMDP:
+        """The grid MDP of ``grid`` (default: the model's), built once and cached."""
+        key = self.grid if grid is None else (int(grid[0]), int(grid[1]))
+        if key not in self._mdps:
+            self._mdps[key] = GridMDP(*key)
+        return self._mdps[key]
+
+    def _grid_of(self, states: int, grid: tuple[int, int] | None) -> tuple[int, int]:
+        g = self.grid if grid is None else grid
+        if g[0] * g[1] != states:
+            raise ValueError(f"{states} states do not match grid {g}; pass grid=(n, m)")
+        return g
+
+    def reward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
+        """Reward ``[B, S, A]`` of foveated states ``O [B, C, n, m]`` (standardised, then disabled groups zeroed)."""
         side = self.side_maps((int(O.shape[-2]), int(O.shape[-1])))
-        reward: torch.Tensor = self.reward_net(O * self.get_buffer("input_mask"), task, speed_kmh, side)
+        reward: torch.Tensor = self.reward_net(self.net_input(O), task, speed_kmh, side)
         return reward
 
     def forward(self, O: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:

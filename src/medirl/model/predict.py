@@ -27,13 +27,12 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import IO
+from typing import IO, Any
 
 import numpy as np
 import torch
 
 from medirl.model.config import PredictConfig
-from medirl.model.medirl import MedirlModel
 from medirl.model.state import FoveatedState, cell_index, index_cell
 from medirl.perception.features import FeatureStack
 
@@ -157,7 +156,7 @@ class Predictor:
     the writers'), summed over every video it has run.
     """
 
-    def __init__(self, model: MedirlModel, config: PredictConfig | None = None) -> None:
+    def __init__(self, model: Any, config: PredictConfig | None = None) -> None:
         self.model = model.eval()
         self.config = config if config is not None else PredictConfig()
         self.frames = 0
@@ -243,6 +242,29 @@ class Predictor:
             self.seconds += time.perf_counter() - tic
             self.frames += 1
             yield FramePrediction(t, fixations, cells, start, grid_map, attention)
+
+
+class ReadoutPredictor(Predictor):
+    """The supervised readout (:class:`~medirl.model.readout.ReadoutModel`) through the same stream and outputs.
+
+    Its map is the readout's softmax over the cells of the sharp features; its one
+    fixation per frame is that map's peak (no state, no planner, no inhibition of return).
+    """
+
+    def _fixate_frame(
+        self, state: FoveatedState, ior: InhibitionOfReturn, H: torch.Tensor, L: torch.Tensor,
+        task: torch.Tensor, speed: torch.Tensor, start: tuple[int, int], gen: torch.Generator,
+    ) -> tuple[list[tuple[int, int]], torch.Tensor]:
+        g = (int(H.shape[-2]), int(H.shape[-1]))
+        with torch.inference_mode():
+            p = torch.exp(self.model(H, task, speed)).reshape(-1).cpu().to(torch.float64)
+        peak = int(torch.argmax(p))
+        return [(peak // g[1], peak % g[1])], p
+
+
+def make_predictor(model: torch.nn.Module, config: PredictConfig | None = None) -> Predictor:
+    """The predictor of a loaded model: :class:`Predictor` for MEDIRL, :class:`ReadoutPredictor` for the readout."""
+    return ReadoutPredictor(model, config) if getattr(model, "kind", "medirl") == "readout" else Predictor(model, config)
 
 
 def map_path(out_dir: str | Path, video: str, frame: int, suffix: str = ".npy") -> Path:

@@ -34,7 +34,7 @@ from medirl.config.root import MedirlConfig
 from medirl.config.runs import create_run_dir
 from medirl.data.types import Dataset
 from medirl.model.checkpoint import atomic_write_text, save_checkpoint
-from medirl.model.medirl import MedirlModel
+from medirl.model.medirl import GridModel
 from medirl.perception.cache import FeatureCache
 from medirl.training.data import TrainingData, check_losses, load_training_data, run_prepare
 from medirl.training.distributed import (
@@ -47,6 +47,7 @@ from medirl.training.distributed import (
     share,
     shutdown,
 )
+from medirl.training.readout import readout_loss, readout_steps
 from medirl.training.schedule import learning_rate
 from medirl.training.state import STATE_NAME, load_train_state, save_train_state
 from medirl.training.steps import StepBuilder, batch_loss
@@ -229,14 +230,16 @@ def mean_grid_map(data: TrainingData, videos: Sequence[str]) -> torch.Tensor:
 
 
 def build_model(config: MedirlConfig, cache: FeatureCache, videos: Sequence[str] = (),
-                data: TrainingData | None = None) -> MedirlModel:
+                data: TrainingData | None = None) -> GridModel:
     """The model for a cache's channels, groups and grid, initialised from ``train.seed``.
 
     With ``model.input_norm=standardise`` its input statistics come from ``videos`` of the cache,
     with ``model.prior_map`` its prior from their maps in ``data``.
     """
+    from medirl.model.checkpoint import MODEL_KINDS
+
     torch.manual_seed(config.train.seed)
-    model = MedirlModel(config.model, cache.channels, cache.groups, grid=cache.grid, irl=config.irl)
+    model = MODEL_KINDS[config.model.kind](config.model, cache.channels, cache.groups, grid=cache.grid, irl=config.irl)
     if config.model.input_norm == "standardise":
         model.set_input_statistics(*input_statistics(cache, videos))
     if config.model.prior_map:
@@ -321,6 +324,7 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         net = DistributedDataParallel(model, device_ids=[info.device.index] if info.device.type == "cuda" else None)
     builder = StepBuilder(data, fc, tc, config.model.fovea_radius, config.irl.horizon, config.model.carry,
                           config.model.acuity_memory)
+    readout = config.model.kind == "readout"
     val_samples = validation_samples(data, tc.val_max_sequences)
     writer = None
     if info.is_main and tc.tensorboard:
@@ -351,8 +355,13 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         for idx in bar:
             batch = [train_samples[int(i)] for i in idx]
             batch_flips = None if flips is None else share([bool(flips[int(i)]) for i in idx], info.rank, info.world)
-            steps = builder.build(share(batch, info.rank, info.world), batch_flips).to(info.device)
-            parts = batch_loss(net, model, steps, tc, len(batch), info.world)
+            mine = share(batch, info.rank, info.world)
+            if readout:
+                steps = readout_steps(data, fc, mine, batch_flips).to(info.device)
+                parts = readout_loss(net, steps, len(batch), info.world)
+            else:
+                steps = builder.build(mine, batch_flips).to(info.device)
+                parts = batch_loss(net, model, steps, tc, len(batch), info.world)
             opt.zero_grad(set_to_none=True)
             parts.loss.backward()  # type: ignore[no-untyped-call]
             opt.step()
@@ -397,7 +406,8 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
                     if key != "epoch" and math.isfinite(v):
                         writer.add_scalar(key.replace("_", "/", 1), v, epoch)
                 writer.flush()
-            log.info("epoch %d: %s", epoch, ", ".join(f"{k}={v:.4g}" for k, v in row.items() if k != "epoch"))
+            log.info("epoch %d: %s", epoch, ", ".join(f"{k}={v:.4g}" for k, v in row.items()
+                                                     if k != "epoch" and not (k == "train_nll" and not nll_steps)))
             patience = tc.early_stopping_patience
             stop = patience is not None and meta["bad_epochs"] >= patience
         epochs_run += 1

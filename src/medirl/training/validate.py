@@ -21,7 +21,7 @@ from medirl.data.prepare import resize_map
 from medirl.eval import metrics as M
 from medirl.model.config import PredictConfig
 from medirl.model.medirl import MedirlModel
-from medirl.model.predict import Predictor
+from medirl.model.predict import make_predictor
 from medirl.perception.cache import FeatureCache
 from medirl.perception.features import FeatureStack
 from medirl.training.data import Sample, TrainingData
@@ -89,7 +89,7 @@ def validate(model: MedirlModel, data: TrainingData, cache: FeatureCache, sample
                 if len(t.points):
                     own[f] = M.fixation_indices(np.clip(t.points / np.array([vt.frame_size[1], vt.frame_size[0]]),
                                                         0.0, 1.0) * np.array([w, h]), (h, w))
-        for frame, pred in zip(sample.frames, Predictor(model, cfg).predict_video(_frames(stack), (h, w)), strict=True):
+        for frame, pred in zip(sample.frames, make_predictor(model, cfg).predict_video(_frames(stack), (h, w)), strict=True):
             frames += 1
             p = pred.attention.astype(np.float64)
             gt_full = np.asarray(maps_cache[sample.video][frame], dtype=np.float64)

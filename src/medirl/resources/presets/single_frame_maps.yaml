@@ -1,0 +1,35 @@
+# Training preset for one-frame, map-only data: photographs with a fixation map each and no fixation
+# order (deng2016 declares it; medirl.data.datasets.PRESETS). `medirl train` lays it beneath --config and
+# --set; configs/benchmark/deng2016.yaml names it, so the benchmark's cross-validation measures exactly
+# what `medirl train` trains. Each value is measured on the 5-fold cross-validation of the 50 development
+# photographs (docs/results.md, "Defaults for one-frame, map-only data"); configs/medirl.yaml keeps the
+# paper's values for video.
+data:
+  map_source: fixations
+  # training for use: every photograph but a validation part (there is no test part)
+  split_fractions: [0.9, 0.1, 0.0]
+perception:
+  # a photograph's detail needs more pixels than a 144x256 video frame, and the backbone's last
+  # (1280-channel, stride-32) layer describes scenes better than its stride-16 stage
+  input_height: 288
+  input_width: 512
+  backbone_layer: head
+  x_channels: 64
+maps:
+  sequence_length: 1
+model:
+  # the training photographs' mean map as a side map of the reward net (the centre and road prior)
+  prior_map: true
+predict:
+  # one fixation from the centre: the expected stays of one rollout are the map
+  fixations_per_frame: 1
+  # the ground truth's smoothing, 0.03 of a 1024-pixel-wide photograph
+  sigma_px: 30.0
+train:
+  epochs: 12
+  sampling: all
+  batch_sequences: 8
+  losses: [visitation]
+  augment_flip: true
+  map_teacher_fixations: 1
+  schedule: {lr_start: 0.001, lr_peak: 0.001, warmup_epochs: 0, decay_factor: 1.0}
