@@ -13,7 +13,7 @@ import yaml
 from click.testing import CliRunner
 
 from medirl.cli.main import cli
-from medirl.config.presets import preset_path, preset_names
+from medirl.config.presets import preset_names, preset_path
 from medirl.data.datasets import PRESETS, preset_file
 
 
