@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import click
 import pytest
 import torch
 from click.testing import CliRunner
@@ -69,6 +70,29 @@ def test_train_cli_errors(tmp_path: Path) -> None:
     assert res.exit_code != 0 and "unknown dataset" in res.output
     res = CliRunner().invoke(cli, ["train", "--help"])
     assert res.exit_code == 0 and "--resume" in res.output and "torchrun" in res.output
+
+
+def test_os_errors_are_one_line_naming_the_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from medirl.cli.common import os_error_line, user_errors
+
+    line = os_error_line(PermissionError(13, "Permission denied", "/runs/x/config.yaml"))
+    assert line == "PermissionError: /runs/x/config.yaml: Permission denied (check its permissions or choose another folder)"
+    assert os_error_line(FileExistsError("RUN already holds a training run")).startswith(
+        "FileExistsError: RUN already holds a training run (choose another path")
+    assert "-> /b" in os_error_line(NotADirectoryError(20, "Not a directory", "/a", None, "/b"))
+
+    @click.command()
+    @user_errors
+    def denied() -> None:
+        raise PermissionError(13, "Permission denied", str(tmp_path / "out"))
+
+    res = CliRunner().invoke(denied, [])
+    assert res.exit_code == 1 and "Traceback" not in res.output
+    assert res.output.strip().splitlines() == [f"Error: PermissionError: {tmp_path / 'out'}: Permission denied "
+                                               "(check its permissions or choose another folder)"]
+    monkeypatch.setenv("MEDIRL_DEBUG", "1")
+    res = CliRunner().invoke(denied, [])
+    assert isinstance(res.exception, PermissionError)  # with MEDIRL_DEBUG=1 the exception (and its traceback) is kept
 
 
 @pytest.mark.slow

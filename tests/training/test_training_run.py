@@ -64,9 +64,11 @@ def test_resume_reaches_the_weights_of_an_uninterrupted_run(tiny_set: TinySet, t
     report = json.loads((tmp_path / "cut" / "training_data.json").read_text())
     assert report["train:samples"] == resumed.history[0]["sequences"]
 
-    # a changed learning rate would take other steps: refused
+    # a changed learning rate would take other steps: refused, and the run's own record is untouched
+    record = {p.name: p.read_bytes() for p in (tmp_path / "cut").iterdir() if p.is_file()}
     with pytest.raises(ValueError, match="train.schedule.lr_peak"):
         _run(tiny_set, tmp_path / "cut", "train.epochs=4", "train.schedule.lr_peak=0.02", resume=True)
+    assert {p.name: p.read_bytes() for p in (tmp_path / "cut").iterdir() if p.is_file()} == record
     with pytest.raises(FileExistsError, match="already holds a training run"):
         _run(tiny_set, tmp_path / "cut", "train.epochs=3")
     with pytest.raises(FileNotFoundError, match="no training state"):

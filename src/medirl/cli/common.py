@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -49,16 +50,47 @@ def load_cli_config(config_files: tuple[Path, ...], overrides: tuple[str, ...]) 
         raise click.UsageError(str(exc)) from None
 
 
+#: What to do about an OS error, by its type (the message names the path).
+_OS_ADVICE: dict[type[OSError], str] = {
+    PermissionError: "check its permissions or choose another folder",
+    FileExistsError: "choose another path, or resume/remove what is there",
+    IsADirectoryError: "give a file there, not a folder",
+    NotADirectoryError: "a part of the path is a file, not a folder",
+}
+
+
+def debugging() -> bool:
+    """Tracebacks instead of one-line errors: ``-vv`` or ``MEDIRL_DEBUG=1``."""
+    return logging.getLogger("medirl").isEnabledFor(logging.DEBUG) or os.environ.get("MEDIRL_DEBUG", "") not in ("", "0")
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an OS error: what failed, on which path, and what to do."""
+    if type(exc) is FileNotFoundError or type(exc) is OSError and exc.filename is None:
+        return f"{type(exc).__name__}: {exc}"
+    where = f" {exc.filename}" + (f" -> {exc.filename2}" if exc.filename2 else "") + ":" if exc.filename else ""
+    reason = exc.strerror or str(exc)
+    advice = next((a for t, a in _OS_ADVICE.items() if isinstance(exc, t)), "")
+    return f"{type(exc).__name__}:{where} {reason}" + (f" ({advice})" if advice else "")
+
+
 def user_errors(func: F) -> F:
-    """Report expected failures (bad files, bad values) as one clear line instead of a traceback."""
+    """Report expected failures (bad files, bad values, OS errors) as one line and exit code 1.
+
+    Tracebacks only with ``-vv`` or ``MEDIRL_DEBUG=1``.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return func(*args, **kwargs)
-        except (FileNotFoundError, ValueError, KeyError) as exc:
-            if logging.getLogger("medirl").isEnabledFor(logging.DEBUG):
+        except (ValueError, KeyError) as exc:
+            if debugging():
                 raise
             raise click.ClickException(f"{type(exc).__name__}: {exc}") from None
+        except OSError as exc:
+            if debugging():
+                raise
+            raise click.ClickException(os_error_line(exc)) from None
 
     return wrapper  # type: ignore[return-value]

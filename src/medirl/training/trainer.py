@@ -282,11 +282,20 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
             problem = ("FileExistsError", f"{out} already holds a training run ({STATE_NAME}); resume it or use a "
                        "new folder")
         else:
-            create_run_dir(out, config, name="train")
+            if resume:
+                # a refused resume writes nothing: the run keeps its own record
+                try:
+                    check_resumable(load_train_state(state_path).meta["config"], config)
+                except ValueError as exc:
+                    problem = ("ValueError", f"{out}: {exc}")
+            if problem is None:
+                create_run_dir(out, config, name="train")
     # every rank raises the same error instead of waiting for rank 0 at the next collective
     problem = broadcast_object(problem, info)
     if problem is not None:
-        raise (FileNotFoundError if problem[0] == "FileNotFoundError" else FileExistsError)(problem[1])
+        kinds: dict[str, type[Exception]] = {"FileNotFoundError": FileNotFoundError, "FileExistsError": FileExistsError,
+                                             "ValueError": ValueError}
+        raise kinds[problem[0]](problem[1])
     _set_threads(config, info)
     videos = training_videos(dataset)
     cache_path = cache if cache is not None else out / "features"
