@@ -21,10 +21,9 @@ def read_frames(source: Path, every: int, limit: int) -> list[tuple[str, Any]]:
     import cv2
 
     def rgb(path: Path) -> Any:
-        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if img is None:
-            raise ValueError(f"{path}: not a readable image")
-        return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+        from medirl.data.datasets.base import read_image_rgb
+
+        return read_image_rgb(path)
 
     if source.is_dir():
         files = sorted(p for p in source.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)

@@ -205,13 +205,36 @@ class VideoFileReader:
             pass
 
 
-def read_image_rgb(path: Path) -> np.ndarray:
-    """An image file as ``[H, W, 3]`` uint8 RGB."""
+def jpeg_is_complete(data: bytes) -> bool:
+    """Whether JPEG bytes hold an end-of-image marker after their last start-of-scan.
+
+    libjpeg decodes a truncated file anyway (the missing rows come out grey, with only a
+    warning on stderr). Inside the entropy-coded scan every 0xFF byte is stuffed (0xFF00), so
+    an ``FF D9`` after the last ``FF DA`` is the real end of the image; data appended after it
+    (camera trailers) does not matter.
+    """
+    sos = data.rfind(b"\xff\xda")
+    return sos >= 0 and data.find(b"\xff\xd9", sos + 2) >= 0
+
+
+def decode_image_bgr(path: Path) -> np.ndarray:
+    """An image file decoded by OpenCV as ``[H, W, 3]`` uint8 BGR; a truncated or unreadable file is an error naming it."""
     cv2 = _cv2()
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError:
+        raise format_error(path, "an image file", "a folder") from None
+    if data[:2] == b"\xff\xd8" and not jpeg_is_complete(data):
+        raise format_error(path, "a complete JPEG image", f"a truncated file ({len(data)} bytes, no end-of-image marker)")
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
     if image is None:
         raise format_error(path, "an image readable by OpenCV (png/jpg/bmp)")
-    return np.ascontiguousarray(image[:, :, ::-1])
+    return np.asarray(image)
+
+
+def read_image_rgb(path: Path) -> np.ndarray:
+    """An image file as ``[H, W, 3]`` uint8 RGB (:func:`decode_image_bgr`)."""
+    return np.ascontiguousarray(decode_image_bgr(Path(path))[:, :, ::-1])
 
 
 def read_map_image(path: Path) -> np.ndarray:

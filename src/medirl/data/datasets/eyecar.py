@@ -73,9 +73,22 @@ def file_digest(path: Path) -> str:
     return h.hexdigest()
 
 
-def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
-    """The non-padding rows of one export, with columns observer, stimulus, row (0-based per stimulus)."""
-    table = pd.read_csv(path, na_values=["NA"], keep_default_na=False, dtype={"stimulusName": str})
+def read_participant(path: Path, report: LoadReport, screen: tuple[int, int] = SCREEN_SIZE) -> pd.DataFrame:
+    """The non-padding rows of one export, with columns observer, stimulus, row (0-based per stimulus).
+
+    Gaze outside the ``screen = (width, height)`` in px (or not finite) is no gaze: both
+    coordinates become NA before anything is computed from them (an absurd value such as 1e200
+    would overflow the fixation means and velocities), each such row counted as
+    ``gaze_outside_screen``.
+    """
+    try:
+        table = pd.read_csv(path, na_values=["NA"], keep_default_na=False, dtype={"stimulusName": str})
+    except pd.errors.EmptyDataError:
+        raise format_error(path, "an iMotions export (a CSV with a header row)", "an empty file") from None
+    except UnicodeDecodeError as exc:
+        raise format_error(path, "an iMotions export (UTF-8 text)", f"undecodable bytes at offset {exc.start}") from None
+    except pd.errors.ParserError as exc:
+        raise format_error(path, "an iMotions export (CSV)", f"unparseable text ({str(exc).strip()})") from None
     table.columns = [str(c).strip() for c in table.columns]
     missing = [c for c in COLUMNS if c not in table.columns]
     if missing:
@@ -92,6 +105,14 @@ def read_participant(path: Path, report: LoadReport) -> pd.DataFrame:
             k = int(np.flatnonzero(bad.to_numpy())[0])
             raise format_error(f"{path}, line {int(table.index[k]) + 2}", f"a number or NA in column {column}", repr(table[column].iloc[k]))
         table[column] = values
+    gx, gy = table["GazeX"].to_numpy(dtype=np.float64), table["GazeY"].to_numpy(dtype=np.float64)
+    given = ~(np.isnan(gx) & np.isnan(gy))
+    with np.errstate(invalid="ignore"):
+        inside = (gx >= 0) & (gx < screen[0]) & (gy >= 0) & (gy < screen[1])
+    off = given & ~inside
+    for k in np.flatnonzero(off):
+        report.exclude("gaze_outside_screen", f"{path.name}, line {int(table.index[k]) + 2}")
+    table.loc[off, ["GazeX", "GazeY"]] = np.nan
     if table["frame"].isna().any():
         k = int(np.flatnonzero(table["frame"].isna().to_numpy())[0])
         raise format_error(f"{path}, line {int(table.index[k]) + 2}", "a frame number on a row with a stimulus")
@@ -153,7 +174,7 @@ class _EyeCarParts:
                 report.exclude("duplicate_file", f"{path.name} (same bytes as {digests[digest].name})")
                 continue
             digests[digest] = path
-            tables.append(read_participant(path, report))
+            tables.append(read_participant(path, report, screen))
         rows = pd.concat(tables, ignore_index=True)
         self.rows = {str(s): g for s, g in rows.groupby("stimulus", sort=True)}
 

@@ -1,0 +1,153 @@
+"""Malformed inputs, table-driven: each case must end in a one-line error naming the file (and line or
+key), or in a named exclusion count, never in silently wrong data (docs/reliability.md)."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.io
+from click.testing import CliRunner
+
+from medirl.cli.main import cli
+from medirl.data.datasets import DatasetFormatError, open_dataset
+from medirl.data.datasets.base import read_image_rgb
+
+EYECAR_HEADER = ('"","frame","stimulusName","pupilLeft","pupilRight","DistanceLeft","DistanceRight","GazeX","GazeY",'
+                 '"FixationSeq","FixationDuration"\n')
+
+
+def _jpeg(path: Path, seed: int = 0) -> Path:
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    image = cv2.GaussianBlur(rng.integers(0, 256, (96, 128, 3), dtype=np.uint8), (0, 0), 3)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    assert cv2.imwrite(str(path), image)
+    return path
+
+
+def _truncate(path: Path) -> Path:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    return path
+
+
+def _deng_root(folder: Path, cut: bool) -> Path:
+    """A two-photo deng2016 root whose photo 1 is cut in half when ``cut``."""
+    td = folder / "eye_tracking_data" / "top-down attention"
+    td.mkdir(parents=True)
+    (folder / "eye_tracking_data" / "bottom-up attention").mkdir()
+    for i in (1, 3):
+        _jpeg(folder / "traffic_images" / f"{i}.jpg", i)
+        m = np.zeros((96, 128), np.uint8)
+        m[40, 60] = m[50, 70] = 1
+        scipy.io.savemat(td / f"{i}.mat", {"fixationPts": m})
+    if cut:
+        _truncate(folder / "traffic_images" / "1.jpg")
+    return folder
+
+
+def _eyecar_rows(gaze: list[tuple[float, float]], seq: list[str], stim: str = "Day_Rain_High_1") -> str:
+    rows = [f'"{k + 1}",{k + 1},"{stim}",3.9,3.96,721.1,723.7,{x!r},{y!r},{s},300\n'
+            for k, ((x, y), s) in enumerate(zip(gaze, seq, strict=True))]
+    return EYECAR_HEADER + "".join(rows)
+
+
+# ---------------------------------------------------------------------------------------------- cases
+
+
+@dataclass(frozen=True)
+class Case:
+    """One malformed input: ``run(tmp)`` must raise an error whose text holds every string of ``names``."""
+
+    id: str
+    run: Callable[[Path], object]
+    names: tuple[str, ...]
+
+
+def _read_cut_jpeg(tmp: Path) -> object:
+    return read_image_rgb(_truncate(_jpeg(tmp / "cut.jpg")))
+
+
+def _deng_cut_photo(tmp: Path) -> object:
+    return open_dataset("deng2016", _deng_root(tmp / "deng", cut=True)).video("1").frame(0)
+
+
+def _eyecar_empty(tmp: Path) -> object:
+    (tmp / "ec").mkdir()
+    (tmp / "ec" / "ID1Frame.csv").write_bytes(b"")
+    return open_dataset("eyecar", tmp / "ec")
+
+
+def _eyecar_binary(tmp: Path) -> object:
+    (tmp / "ec").mkdir()
+    (tmp / "ec" / "ID1Frame.csv").write_bytes(bytes(range(256)) * 8)
+    return open_dataset("eyecar", tmp / "ec")
+
+
+def _eyecar_bad_number(tmp: Path) -> object:
+    (tmp / "ec").mkdir()
+    text = _eyecar_rows([(10.0, 10.0), (12.0, 12.0)], ["1", "1"]).replace("12.0,12.0", "12.0,twelve")
+    (tmp / "ec" / "ID1Frame.csv").write_text(text)
+    return open_dataset("eyecar", tmp / "ec")
+
+
+ERROR_CASES = [
+    Case("truncated_jpeg", _read_cut_jpeg, ("cut.jpg", "truncated")),
+    Case("deng2016_truncated_photo", _deng_cut_photo, ("1.jpg", "truncated")),
+    Case("eyecar_empty_export", _eyecar_empty, ("ID1Frame.csv", "empty")),
+    Case("eyecar_binary_export", _eyecar_binary, ("ID1Frame.csv",)),
+    Case("eyecar_bad_number", _eyecar_bad_number, ("ID1Frame.csv, line 3", "GazeY", "twelve")),
+]
+
+
+@pytest.mark.parametrize("case", ERROR_CASES, ids=[c.id for c in ERROR_CASES])
+def test_malformed_input_is_an_error_naming_it(case: Case, tmp_path: Path) -> None:
+    with pytest.raises((DatasetFormatError, ValueError, OSError)) as info:
+        case.run(tmp_path)
+    text = str(info.value)
+    assert "\n" not in text.strip(), text
+    for name in case.names:
+        assert name in text, (name, text)
+
+
+def test_truncated_photo_stops_encode_naming_it(tmp_path: Path) -> None:
+    root = _deng_root(tmp_path / "deng", cut=True)
+    # (data stats and prepare read no pixels of these photographs: what they write does not depend on them)
+    args = ["encode", "--dataset", "deng2016", "--root", str(root), "--out", str(tmp_path / "f")]
+    res = CliRunner().invoke(cli, args)
+    assert res.exit_code == 1, res.output
+    assert "1.jpg" in res.output and "truncated" in res.output and "Traceback" not in res.output, res.output
+    # the same folder with the intact photo goes through
+    shutil.rmtree(tmp_path / "deng")
+    _deng_root(tmp_path / "deng", cut=False)
+    res = CliRunner().invoke(cli, [*args[:-1], str(tmp_path / "g")])
+    assert res.exit_code == 0, res.output
+
+
+def test_absurd_gaze_is_counted_before_it_can_overflow(tmp_path: Path) -> None:
+    """Five rows at 1e200 among a fixation's rows: counted as gaze_outside_screen; the fixation stays where it is."""
+    root = tmp_path / "ec"
+    root.mkdir()
+    gaze = [(900.0 + k, 500.0) for k in range(12)] + [(1e200, 1e200)] * 5 + [(400.0, 300.0 + k) for k in range(12)]
+    seq = ["1"] * 12 + ["NA"] * 5 + ["2"] * 12
+    (root / "ID1Frame.csv").write_text(_eyecar_rows(gaze, seq))
+    for source in ("dataset", "detect"):
+        out = tmp_path / f"prep-{source}"
+        res = CliRunner().invoke(cli, ["data", "prepare", "--dataset", "eyecar", "--root", str(root), "--out", str(out),
+                                       "--set", f"data.gaze_source={source}"])
+        assert res.exit_code == 0, res.output
+        assert "gaze_outside_screen" in res.output
+        with (out / "fixations.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        xs, ys = np.array([float(r["x"]) for r in rows]), np.array([float(r["y"]) for r in rows])
+        assert len(rows) > 0 and np.isfinite(xs).all() and np.isfinite(ys).all()
+        assert ((xs > 350) & (ys > 250)).all(), (source, sorted(set(zip(xs.round(), ys.round(), strict=True))))
+    ds = open_dataset("eyecar", root)
+    assert ds.report.counts()["gaze_outside_screen"] == 5
