@@ -98,7 +98,39 @@ def _eyecar_bad_number(tmp: Path) -> object:
     return open_dataset("eyecar", tmp / "ec")
 
 
+def _mat_wrong_variable(tmp: Path) -> object:
+    from medirl.data.datasets.base import load_mat_variable
+
+    scipy.io.savemat(tmp / "7.mat", {"fixPts": np.zeros((4, 4), np.uint8)})
+    return load_mat_variable(tmp / "7.mat", "fixationPts")
+
+
+def _card_wrong_channels(tmp: Path) -> object:
+    import json
+
+    from medirl.model.checkpoint import load_checkpoint, save_checkpoint
+    from medirl.model.config import ModelConfig
+    from medirl.model.medirl import MedirlModel
+
+    groups = {"X": slice(0, 4), "Y": slice(4, 5), "Z": slice(5, 6), "G": slice(6, 7), "M": slice(7, 8),
+              "U": slice(8, 9), "D": slice(9, 10), "S": slice(10, 11)}
+    path = save_checkpoint(tmp / "m.safetensors", MedirlModel(ModelConfig(), 11, groups, grid=(4, 5)))
+    card = json.loads((tmp / "m.json").read_text())
+    card["feature_channels"] = 8
+    (tmp / "m.json").write_text(json.dumps(card))
+    return load_checkpoint(path)
+
+
+def _config_unknown_section(tmp: Path) -> object:
+    from medirl.config.root import load_config
+
+    return load_config((), ["nosuchsection.x=1"])
+
+
 ERROR_CASES = [
+    Case("card_wrong_channel_count", _card_wrong_channels, ("m.json", "8 channels")),
+    Case("set_unknown_section", _config_unknown_section, ("nosuchsection", "--set nosuchsection.x=1")),
+    Case("mat_without_the_variable", _mat_wrong_variable, ("7.mat", "'fixationPts'", "['fixPts']")),
     Case("truncated_jpeg", _read_cut_jpeg, ("cut.jpg", "truncated")),
     Case("deng2016_truncated_photo", _deng_cut_photo, ("1.jpg", "truncated")),
     Case("eyecar_empty_export", _eyecar_empty, ("ID1Frame.csv", "empty")),
@@ -109,10 +141,12 @@ ERROR_CASES = [
 
 @pytest.mark.parametrize("case", ERROR_CASES, ids=[c.id for c in ERROR_CASES])
 def test_malformed_input_is_an_error_naming_it(case: Case, tmp_path: Path) -> None:
-    with pytest.raises((DatasetFormatError, ValueError, OSError)) as info:
+    from medirl.config.base import ConfigError
+
+    with pytest.raises((DatasetFormatError, ValueError, OSError, ConfigError)) as info:
         case.run(tmp_path)
     text = str(info.value)
-    assert "\n" not in text.strip(), text
+    assert "\n" not in text.strip() or text.startswith("invalid configuration:\n"), text
     for name in case.names:
         assert name in text, (name, text)
 

@@ -105,8 +105,12 @@ def _format_errors(exc: ValidationError, sources: Mapping[str, str]) -> str:
     lines = []
     for err in exc.errors():
         key = ".".join(str(p) for p in err["loc"])
-        top = ".".join(str(p) for p in err["loc"][:1])
-        source = sources.get(key) or sources.get(top) or "defaults"
+        # the key itself, else a key set below it (--set nosuchsection.x=1 fails at nosuchsection), else its
+        # nearest section that was set
+        below = next((v for k, v in sources.items() if k.startswith(key + ".")), None)
+        above = next((sources[".".join(str(p) for p in err["loc"][:n])] for n in range(len(err["loc"]) - 1, 0, -1)
+                      if ".".join(str(p) for p in err["loc"][:n]) in sources), None)
+        source = sources.get(key) or below or above or "defaults"
         kind = "unknown key" if err["type"] == "extra_forbidden" else err["msg"]
         lines.append(f"  {key}: {kind} (from {source})")
     return "invalid configuration:\n" + "\n".join(lines)

@@ -196,12 +196,15 @@ def load_checkpoint(path_or_run_dir: str | Path) -> tuple[Any, dict[str, Any]]:
         irl = IRLConfig.model_validate(card["irl"])
     except ValidationError as exc:
         raise ValueError(f"{cpath}: invalid config in model card: {exc}") from exc
-    groups = {str(name): slice(int(a), int(b)) for name, (a, b) in card["groups"].items()}
-    grid = (int(card["grid"][0]), int(card["grid"][1]))
     kind = str(card.get("kind", "medirl"))
     if kind not in MODEL_KINDS:
         raise ValueError(f"{cpath}: unknown model kind {kind!r}; known: {', '.join(MODEL_KINDS)}")
-    model = MODEL_KINDS[kind](config, int(card["feature_channels"]), groups, grid=grid, irl=irl)
+    try:
+        groups = {str(name): slice(int(a), int(b)) for name, (a, b) in card["groups"].items()}
+        grid = (int(card["grid"][0]), int(card["grid"][1]))
+        model = MODEL_KINDS[kind](config, int(card["feature_channels"]), groups, grid=grid, irl=irl)
+    except (ValueError, TypeError, AttributeError) as exc:
+        raise ValueError(f"{cpath}: the card does not describe a buildable model: {exc}") from None
     state = load_weights(weights)
     expected = set(model.state_dict())
     missing, unexpected = sorted(expected - set(state)), sorted(set(state) - expected)

@@ -268,7 +268,8 @@ def load_mat_variable(path: Path, variable: str) -> np.ndarray:
     except (ValueError, OSError) as exc:
         raise format_error(path, "a MATLAB .mat file", f"unreadable ({exc})") from None
     if variable not in data:
-        keys = sorted(k for k in data if not k.startswith("__"))
+        # loadmat(variable_names=...) returned only the header: list what the file really holds
+        keys = sorted(name for name, _, _ in scipy.io.whosmat(str(path)))
         raise format_error(path, f"variable {variable!r}", f"variables {keys}")
     return np.asarray(data[variable])
 

@@ -1,0 +1,79 @@
+"""Copy a finished `medirl train` run into the package as a model in the box, with its card.
+
+    medirl train --dataset deng2016 --root ../shared/data/deng2016-dev --out runs/package
+    python scripts/package_model.py runs/package src/medirl/resources/models/deng2016-drivers
+
+Writes DEST/best.safetensors and best.json (the run's best checkpoint), DEST/config.yaml (the run's
+resolved config, which `medirl predict` encodes with) and DEST/MODEL_CARD.md: the command, the
+revision, the data and the run's validation metrics, all read from the run folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import yaml
+
+
+def model_card(run: Path, dest_name: str) -> str:
+    card = json.loads((run / "best.json").read_text())
+    env = json.loads((run / "environment.json").read_text())
+    git = json.loads((run / "git.json").read_text())
+    config = yaml.safe_load((run / "config.yaml").read_text())
+    data = json.loads((run / "training_data.json").read_text())
+    metrics = {k: v for k, v in card["metrics"].items() if k.startswith("val_") and v is not None}
+    perception = config["perception"]
+    lines = [
+        f"# Model card: {dest_name}",
+        "",
+        "MEDIRL (Baee et al., ICCV 2021) as `medirl train` trains it by default on one-frame, map-only data",
+        f"(the `{config['data']['dataset']}` loader's training preset `single_frame_maps`).",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| command | `{' '.join(['medirl', *env['argv'][1:]])}` |",
+        f"| revision | {git['revision']}{' (dirty)' if git['dirty'] else ''} |",
+        f"| created | {env['created']} |",
+        f"| data | {config['data']['dataset']}, {config['data']['options'] or 'drivers'}: {data['train:videos']} training "
+        f"and {data['val:videos']} validation photographs |",
+        f"| kind | {card.get('kind', 'medirl')} |",
+        f"| encoder | {perception['backbone']} ({perception['backbone_layer'] or 'default layer'}), "
+        f"{perception['input_height']}x{perception['input_width']} input, {perception['x_channels']} X channels, "
+        f"detector {perception['detector']}, grid {card['grid'][0]}x{card['grid'][1]}; hash {card['encoder_hash']} |",
+        f"| best epoch | {card['extra']['epoch']} of {config['train']['epochs']} (by validation {config['train']['best_metric']}) |",
+        f"| validation | {', '.join(f'{k[4:]} {v:.3f}' for k, v in metrics.items())} |",
+        "",
+        "The data are the 50 development photographs of Deng, Yang, Li and Yan, \"Where Does the Driver",
+        "Look? Top-Down Based Saliency Detection in a Traffic Driving Environment\", IEEE T-ITS 17(7), 2016,",
+        "with the fixations of their 20 drivers; the photographs are in the public domain (the authors ask",
+        "that use be acknowledged and cited). Trained on photographs of urban traffic seen from a car: on",
+        "dash-cam video it has never seen a moving scene, a task or a speed. Cross-validated quality of this",
+        "training on those photographs: docs/results.md, \"Defaults for one-frame, map-only data\".",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run", type=Path, help="a finished medirl train run folder")
+    parser.add_argument("dest", type=Path, help="src/medirl/resources/models/<name>")
+    args = parser.parse_args()
+    for name in ("best.safetensors", "best.json", "config.yaml", "environment.json", "git.json", "training_data.json"):
+        if not (args.run / name).is_file():
+            print(f"{args.run / name}: missing; is {args.run} a finished medirl train run?", file=sys.stderr)
+            return 1
+    args.dest.mkdir(parents=True, exist_ok=True)
+    for name in ("best.safetensors", "best.json", "config.yaml"):
+        shutil.copy2(args.run / name, args.dest / name)
+    (args.dest / "MODEL_CARD.md").write_text(model_card(args.run, args.dest.name))
+    print(f"packaged {args.run} into {args.dest}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
