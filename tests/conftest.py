@@ -46,3 +46,35 @@ def _one_torch_thread(request: pytest.FixtureRequest) -> Iterator[None]:
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture
+def no_network(monkeypatch: pytest.MonkeyPatch) -> list[object]:
+    """Every outgoing connection of this process raises (and is recorded): proves a command runs offline.
+
+    Local ``AF_UNIX`` sockets (multiprocessing, torch's own helpers) are still allowed.
+    """
+    import socket
+
+    attempts: list[object] = []
+    real_connect, real_connect_ex = socket.socket.connect, socket.socket.connect_ex
+
+    def guard(self: socket.socket, address: object) -> None:
+        if self.family == getattr(socket, "AF_UNIX", None):
+            return None
+        attempts.append(address)
+        raise OSError(f"network access attempted in an offline test: {address!r}")
+
+    def connect(self: socket.socket, address: object) -> None:
+        guard(self, address)
+        return real_connect(self, address)  # type: ignore[arg-type]
+
+    def connect_ex(self: socket.socket, address: object) -> int:
+        guard(self, address)
+        return real_connect_ex(self, address)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(socket.socket, "connect", connect)
+    monkeypatch.setattr(socket.socket, "connect_ex", connect_ex)
+    monkeypatch.setattr(socket, "create_connection", lambda address, *a, **k: guard(socket.socket(), address))
+    return attempts
+

@@ -37,11 +37,12 @@ def smaller_demo_config(folder: Path) -> Path:
 
 
 @pytest.mark.slow
-def test_demo_end_to_end_medirl_beats_baselines(tmp_path: Path) -> None:
+def test_demo_end_to_end_medirl_beats_baselines(tmp_path: Path, no_network: list[object]) -> None:
     out = tmp_path / "demo"
     result = CliRunner().invoke(cli, ["demo", "--out", str(out), "--config", str(smaller_demo_config(tmp_path)),
                                       "--no-progress"])
     assert result.exit_code == 0, result.output
+    assert no_network == []  # offline: nothing tried to connect
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics["models"]) == {"medirl", *BASELINES}
     for values in metrics["models"].values():

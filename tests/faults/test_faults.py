@@ -127,7 +127,19 @@ def _config_unknown_section(tmp: Path) -> object:
     return load_config((), ["nosuchsection.x=1"])
 
 
+def _config_python_tag(tmp: Path) -> object:
+    from medirl.config.root import load_config
+
+    marker = tmp / "ran"
+    (tmp / "evil.yaml").write_text(f'seed: !!python/object/apply:os.system ["touch {marker}"]\n')
+    try:
+        return load_config([tmp / "evil.yaml"])
+    finally:
+        assert not marker.exists(), "a YAML tag ran code"
+
+
 ERROR_CASES = [
+    Case("config_python_tag", _config_python_tag, ("evil.yaml, line 1", "not valid YAML", "python/object/apply")),
     Case("card_wrong_channel_count", _card_wrong_channels, ("m.json", "8 channels")),
     Case("set_unknown_section", _config_unknown_section, ("nosuchsection", "--set nosuchsection.x=1")),
     Case("mat_without_the_variable", _mat_wrong_variable, ("7.mat", "'fixationPts'", "['fixPts']")),
