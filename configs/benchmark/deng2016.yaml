@@ -1,7 +1,7 @@
 # The real traffic photographs of Deng et al. 2016 (../shared/data/deng2016-dev): one frame per "video",
-# map-only demonstrations (drivers' top-down fixations). 70/10/20 split by image (seeded): MEDIRL is trained on
-# the train part, validated on val, and scored with the baselines on the test part. No driving task is known
-# for these images, so the table has the overall block only.
+# map-only demonstrations (drivers' top-down fixations). 5-fold cross-validation by image (seeded): each fold
+# trains MEDIRL and the readout on 36 photographs, validates on 4 and scores every model on its 10; the tables
+# pool the five test parts. No driving task is known for these images, so the table has the overall block only.
 #   medirl benchmark --config configs/benchmark/deng2016.yaml --out runs/deng2016
 # Root: $MEDIRL_DENG2016_ROOT, else ../shared/data/deng2016-dev next to the repository, or --root deng2016=PATH.
 name: deng2016
@@ -29,11 +29,6 @@ group_by: [task]
 frames: all
 # 5-fold cross-validation by image: every photograph is scored once, by the fold model that did not see it
 cross_validation: {folds: 5, seed: 0}
-medirl:
-  data: {map_source: fixations}
-  maps: {sequence_length: 1}
-  train:
-    epochs: 12
-    sampling: all
-    batch_sequences: 8
-    schedule: {lr_start: 0.001, lr_peak: 0.001, warmup_epochs: 0, decay_factor: 1.0}
+# the training preset that `medirl train --dataset deng2016` applies (src/medirl/resources/presets/), so the
+# folds measure exactly what the default command trains
+preset: single_frame_maps

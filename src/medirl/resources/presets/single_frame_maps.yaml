@@ -9,9 +9,9 @@ data:
   # training for use: every photograph but a validation part (there is no test part)
   split_fractions: [0.9, 0.1, 0.0]
 perception:
-  # a photograph's detail needs more pixels than a 144x256 video frame, and the backbone's last
-  # (1280-channel, stride-32) layer describes scenes better than its stride-16 stage
-  input_height: 288
+  # a photograph's detail needs more pixels than a 144x256 video frame, at the photographs' 4:3 aspect,
+  # and the backbone's last (1280-channel, stride-32) layer describes scenes better than its stride-16 stage
+  input_height: 384
   input_width: 512
   backbone_layer: head
   x_channels: 64
