@@ -7,6 +7,8 @@ from collections.abc import Callable
 
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from medirl.irl import GridMDP, soft_value_iteration, state_visitation
 from medirl.model.config import ModelConfig
@@ -175,3 +177,25 @@ def test_standardising_lets_a_sparse_binary_cue_be_learned(model_factory: Callab
         assert gain > 0.3, gain
     else:
         assert abs(float(gain)) < 0.1, gain
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_uniform_map_start_is_the_mean_over_start_cells(seed: int) -> None:
+    """Visitation is linear in its start distribution: the uniform start's stays are the mean of every cell's."""
+    from medirl.model.medirl import normalise_stays
+
+    groups = {"X": slice(0, 4), "Y": slice(4, 5), "Z": slice(5, 6), "G": slice(6, 7), "M": slice(7, 8)}
+    model = MedirlModel(ModelConfig(map_start="uniform"), 8, groups, grid=(4, 5)).eval()
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        R = model(torch.randn(1, 8, 4, 5, generator=g), torch.tensor([0]), torch.tensor([30.0])).double()
+        log_pi = model.policy(R)
+        start = model.map_start(torch.tensor([7]), 20)
+        assert torch.allclose(start, torch.full((1, 20), 0.05))
+        uniform = model.visitation(log_pi, start.double()).stays
+        each = torch.stack([model.visitation(log_pi, torch.tensor([s])).stays[0] for s in range(20)])
+        torch.testing.assert_close(uniform[0], each.mean(0), rtol=1e-6, atol=1e-9)  # 1/20 in float32
+        eye = MedirlModel(ModelConfig(), 8, groups, grid=(4, 5)).map_start(torch.tensor([7, 2]), 20)
+        assert eye.argmax(-1).tolist() == [7, 2] and eye.sum(-1).tolist() == [1.0, 1.0]
+        assert normalise_stays(model.visitation(log_pi, start.double())).sum().item() == pytest.approx(1.0)

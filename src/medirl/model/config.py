@@ -42,6 +42,11 @@ class ModelConfig(StrictModel):
     coord_maps: bool = Field(
         True, description="join row/column coordinate maps to every conv layer's input (our extension; false = the paper's net)"
     )
+    map_start: Literal["eye", "uniform"] = Field(
+        "eye", description="start of the rollout whose expected stays are a frame's map: 'eye' = the eye's cell (the "
+        "paper), 'uniform' = every cell alike, i.e. the map of scanpath segments that start anywhere (a photograph "
+        "viewed for seconds; our option, docs/method.md)"
+    )
     prior_map: bool = Field(
         False, description="join the training frames' mean map on the grid (log, standardised over cells; learned by the "
         "trainer, stored in the checkpoint) to every conv layer's input, beside the coordinate maps (our extension)"

@@ -203,6 +203,12 @@ class MedirlModel(GridModel):
             start = nn.functional.one_hot(start.long(), S).to(device=log_policy.device, dtype=log_policy.dtype)
         return state_visitation(self.mdp(g), log_policy, start, int(log_policy.shape[1]))
 
+    def map_start(self, eye: torch.Tensor, states: int) -> torch.Tensor:
+        """``[B, S]`` start distribution of the map's rollout from the eye's cells ``eye [B]`` (``model.map_start``)."""
+        if self.config.map_start == "uniform":
+            return torch.full((int(eye.shape[0]), states), 1.0 / states, dtype=torch.get_default_dtype(), device=eye.device)
+        return nn.functional.one_hot(eye.long(), states).to(torch.get_default_dtype())
+
     def attention(
         self, log_policy: torch.Tensor, start: torch.Tensor, grid: tuple[int, int] | None = None
     ) -> torch.Tensor:

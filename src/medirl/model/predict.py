@@ -183,7 +183,8 @@ class Predictor:
             for _ in range(self.config.fixations_per_frame):
                 assert state.O is not None
                 log_pi = self.model.policy(self.model.reward(state.O, task, speed), g)
-                p = self.model.attention(log_pi, cell_index(cell, g[1]), g).reshape(-1).cpu()
+                start_dist = self.model.map_start(cell_index(cell, g[1]).reshape(1), g[0] * g[1]).to(log_pi.dtype)
+                p = self.model.attention(log_pi, start_dist, g).reshape(-1).cpu()
                 acc += p.to(torch.float64)
                 nxt = choose_fixation(p, ior.weights(), self.config.mode, gen)
                 ior.visit(nxt)

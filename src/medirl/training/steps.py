@@ -247,7 +247,7 @@ def batch_loss(net: torch.nn.Module, model: MedirlModel, steps: Steps, config: T
         nll_sum = float(nll.detach().sum())
     if steps.map_rows.numel():
         rows = steps.map_rows
-        vis = model.visitation(log_pi[rows], steps.start[rows])
+        vis = model.visitation(log_pi[rows], model.map_start(steps.start[rows], int(log_pi.shape[2])).to(log_pi.dtype))
         target = steps.maps.to(R.dtype)
         stays = normalise_stays(vis)
         if config.map_loss == "kl":
