@@ -85,6 +85,23 @@ def test_batching_and_reset_do_not_change_features(encoder):
     torch.testing.assert_close(again.H, whole.H)
 
 
+def test_without_peripheral_blur_one_backbone_pass_gives_both_maps(monkeypatch):
+    enc = Encoder(PerceptionConfig(batch_size=4, blur_factor=0.0))
+    calls = []
+    forward = enc.backbone.forward
+    monkeypatch.setattr(enc.backbone, "forward", lambda x: (calls.append(x.shape[0]), forward(x))[1])
+    stack = enc.encode_images(_frames(3, seed=2))
+    assert calls == [3]  # the sharp frames only
+    assert torch.equal(stack.H, stack.L)
+    blurred = Encoder(PerceptionConfig(batch_size=4))
+    forward2 = blurred.backbone.forward
+    calls.clear()
+    monkeypatch.setattr(blurred.backbone, "forward", lambda x: (calls.append(x.shape[0]), forward2(x))[1])
+    other = blurred.encode_images(_frames(3, seed=2))
+    assert calls == [6] and not torch.equal(other.H, other.L)
+    torch.testing.assert_close(other.H, stack.H, atol=1e-4, rtol=1e-4)  # the sharp maps do not depend on the blur
+
+
 def test_config_hash_tracks_feature_settings_only():
     base = PerceptionConfig()
     assert config_hash(base) == config_hash(PerceptionConfig(batch_size=3, device="cuda"))

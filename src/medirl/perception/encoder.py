@@ -174,8 +174,13 @@ class Encoder:
         dets = self.tracker.update_batch(images, small)
         t0 = self._tick("detect (keyframes) + track", t0)
 
-        # learned part: one backbone forward over the sharp and blurred frames together
-        fine = reduce_channels(self.backbone(self._normalise(small + blurred)), cfg.x_channels)  # [2B, Cx, h', w']
+        # learned part: one backbone forward over the sharp and blurred frames together; without peripheral
+        # blur (blur_factor 0) the blurred frames are the sharp ones, so one pass serves both
+        if self.sigma_px > 0:
+            fine = reduce_channels(self.backbone(self._normalise(small + blurred)), cfg.x_channels)  # [2B, Cx, h', w']
+        else:
+            sharp = reduce_channels(self.backbone(self._normalise(small)), cfg.x_channels)
+            fine = torch.cat((sharp, sharp))
         x_grid = F.adaptive_avg_pool2d(fine, self.grid).float().cpu().numpy()
         pooled_h = ps_roi_pool(fine[:bsz], [d.boxes for d in dets], cfg.roi_bins, self.backbone.stride)
         pooled_l = ps_roi_pool(fine[bsz:], [d.boxes for d in dets], cfg.roi_bins, self.backbone.stride)
