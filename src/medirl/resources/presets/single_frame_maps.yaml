@@ -1,27 +1,32 @@
 # Training preset for one-frame, map-only data: photographs with a fixation map each and no fixation
 # order (deng2016 declares it; medirl.data.datasets.PRESETS). `medirl train` lays it beneath --config and
 # --set; configs/benchmark/deng2016.yaml names it, so the benchmark's cross-validation measures exactly
-# what `medirl train` trains. Each value is measured on the 5-fold cross-validation of the 50 development
-# photographs (docs/results.md, "Defaults for one-frame, map-only data"); configs/medirl.yaml keeps the
-# paper's values for video.
+# what `medirl train` trains. Every value was measured on the 5-fold cross-validation of the 50
+# development photographs (docs/results.md, "Defaults for one-frame, map-only data"); configs/medirl.yaml
+# keeps the paper's values for video.
 data:
   map_source: fixations
   # training for use: every photograph but a validation part (there is no test part)
   split_fractions: [0.9, 0.1, 0.0]
 perception:
-  # a photograph's detail needs more pixels than a 144x256 video frame, at the photographs' 4:3 aspect,
-  # and the backbone's last (1280-channel, stride-32) layer describes scenes better than its stride-16 stage
+  # a photograph's detail needs more pixels than a 144x256 video frame, at the photographs' 4:3 aspect;
+  # all 112 channels of the backbone's stride-16 stage (no averaging of channel groups)
   input_height: 384
   input_width: 512
-  backbone_layer: head
-  x_channels: 64
+  x_channels: 112
+  # no peripheral blur: the drivers looked at each photograph for 10 s, and their map pools all of their
+  # fixations, so the state is the sharp photograph (L = H, and the encoder runs the backbone once)
+  blur_factor: 0.0
 maps:
   sequence_length: 1
 model:
+  # the map is the expected stays of rollouts that start in any cell (not only at the centre)
+  map_start: uniform
   # the training photographs' mean map as a side map of the reward net (the centre and road prior)
   prior_map: true
+  # wider first layers of the reward net (the paper's 52, 34, 20, 20 underfit these maps)
+  conv_channels: [128, 64, 64, 32]
 predict:
-  # one fixation from the centre: the expected stays of one rollout are the map
   fixations_per_frame: 1
   # the ground truth's smoothing, 0.03 of a 1024-pixel-wide photograph
   sigma_px: 30.0
@@ -31,5 +36,6 @@ train:
   batch_sequences: 8
   losses: [visitation]
   augment_flip: true
+  # one teacher cell: the training state holds no sharp cell chosen from the map (the predictor's has none)
   map_teacher_fixations: 1
   schedule: {lr_start: 0.001, lr_peak: 0.001, warmup_epochs: 0, decay_factor: 1.0}
