@@ -128,9 +128,9 @@ perception:
   lead_min_score: 0.3
   signal_min_score: 0.4
   backbone: efficientnet_lite0
-  backbone_layer: head
+  backbone_layer: null
   backbone_weights: null
-  x_channels: 64
+  x_channels: 112
   roi_bins: 2
   z_lambda: 1.2
   detector: ssd_mobilenet_v2
@@ -141,7 +141,7 @@ perception:
   depth_backend: flat_road
   depth_weights: null
   pretrained: true
-  blur_factor: 2.0
+  blur_factor: 0.0
   batch_size: 8
   device: cpu
   cache_dtype: float16
@@ -165,10 +165,10 @@ irl:
 model:
   kind: medirl
   conv_channels:
-  - 52
-  - 34
-  - 20
-  - 20
+  - 128
+  - 64
+  - 64
+  - 32
   kernel_size: 3
   fovea_radius: 1.0
   carry: state
@@ -178,6 +178,7 @@ model:
   speed_features: 4
   speed_scale_kmh: 100.0
   coord_maps: true
+  map_start: uniform
   prior_map: true
   disabled_groups: []
 predict:
