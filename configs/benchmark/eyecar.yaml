@@ -17,6 +17,8 @@ test:
     split: test
 models:
   - {name: medirl, kind: medirl}
+  # the supervised readout of the same features, net and splits (medirl.model.readout)
+  - {name: readout, kind: readout}
   - {name: center_bias, kind: baseline, baseline: centre_bias}
   - {name: mean_map, kind: baseline}
   - {name: vanishing_point, kind: baseline}

@@ -69,7 +69,8 @@ def test_dry_run_on_fixture(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, nam
     assert plan["datasets"][name]["splits"] == splits
     assert plan["datasets"][name]["root"] == str(root)
     kinds = [s["kind"] for s in plan["steps"]]
-    assert kinds == ["train", "prepare", "encode", "evaluate"]
+    assert kinds == ["train", "train", "prepare", "encode", "evaluate"]  # MEDIRL and the readout
+    assert [s["target"].split()[0] for s in plan["steps"][:2]] == ["medirl", "readout"]
     assert all(s["status"] == "run" for s in plan["steps"])
     assert not (tmp_path / "out" / "work").exists()  # nothing was prepared, encoded or trained
 
@@ -82,7 +83,9 @@ def test_dry_run_eyecar_and_deng(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
     assert sum(plan["datasets"]["eyecar"]["splits"].values()) == 3
     write_deng2016(tmp_path / "deng")
     plan = _dry(CONFIGS / "deng2016.yaml", tmp_path / "out_d", "--root", f"deng2016={tmp_path / 'deng'}")
-    assert plan["datasets"]["deng2016"]["splits"] == {"train": 7, "val": 1, "test": 2}
+    # 5-fold cross-validation of the 10 fixture photographs: every fold tests 2, validates on 1, trains on 7
+    assert plan["datasets"]["deng2016"]["fold_splits"] == [{"train": 7, "val": 1, "test": 2}] * 5
+    assert sum(1 for s in plan["steps"] if s["kind"] == "train") == 10  # MEDIRL and the readout per fold
 
 
 def test_missing_root_is_a_clear_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

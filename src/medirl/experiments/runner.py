@@ -114,6 +114,8 @@ class BenchmarkRunner:
                              f"the config has {', '.join(config.dataset_specs())}")
         self.steps: list[Step] = []
         self._datasets: dict[str, ResolvedDataset] = {}
+        #: label -> the splits of each fold (cross-validation plans)
+        self._fold_splits: dict[str, list[dict[str, int]]] = {}
 
     # ------------------------------------------------------------------ helpers
 
@@ -247,10 +249,14 @@ class BenchmarkRunner:
         if self.config.cross_validation is not None and self.fold is None and open_datasets:
             folds = self.fold_count()
             steps = []
+            self._fold_splits = {}
             for k in range(folds):
                 sub = BenchmarkRunner(self.config, self.out / "folds" / str(k), self.config_dir, self.roots,
                                       self.progress, fold=(k, folds), work=self.work)
                 steps += [Step(s.kind, f"fold {k}: {s.target}", s.path, s.status, s.detail) for s in sub.plan()]
+                for key, rd in sub._datasets.items():
+                    self._datasets.setdefault(key, rd)
+                    self._fold_splits.setdefault(key, []).append(dict(rd.splits))
             self.steps = steps
             return steps
         steps: list[Step] = []
@@ -295,7 +301,9 @@ class BenchmarkRunner:
         self.out.mkdir(parents=True, exist_ok=True)
         data = {"benchmark": self.config.name, "work": str(self.work),
                 "datasets": {k: {"root": str(rd.root), "loader": rd.spec.name, "splits": rd.splits,
-                                 "generated": rd.generated} for k, rd in self._datasets.items()},
+                                 "generated": rd.generated,
+                                 **({"fold_splits": self._fold_splits[k]} if k in self._fold_splits else {})}
+                             for k, rd in self._datasets.items()},
                 "steps": [asdict(s) for s in steps]}
         path = self.out / "plan.json"
         path.write_text(json.dumps(data, indent=2) + "\n")
