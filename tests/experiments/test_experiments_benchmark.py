@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
-from experiments_helpers import TINY_MEDIRL, write_tiny_config
+from experiments_helpers import TINY_BENCHMARK, TINY_MEDIRL, write_tiny_config
 
 from medirl.cli.main import cli
 from medirl.eval import metrics as M
@@ -154,3 +154,44 @@ def test_cross_dataset_matrix(tmp_path: Path) -> None:
         main = ResultTable.from_json(json.loads((tmp_path / "out" / "tables" / f"{test}_task.json").read_text()))
         assert main.rows == ["medirl", "center_bias"]
         assert main.value("medirl", OVERALL, "CC") == pytest.approx(table.value(test, test, "CC"), rel=1e-9)
+
+
+CV = TINY_BENCHMARK.replace("frames: all\n", "frames: all\ncross_validation: {folds: 3, seed: 0, val_fraction: 0.25}\n").replace(
+    "  - {name: medirl, kind: medirl}\n", "  - {name: medirl, kind: medirl}\n  - {name: readout, kind: readout}\n")
+
+
+def test_cross_validation_scores_every_video_once_by_the_fold_that_did_not_see_it(tmp_path: Path) -> None:
+    from medirl.data.splits import kfold_splits
+
+    config = write_tiny_config(tmp_path, CV)
+    out = tmp_path / "out"
+    result = CliRunner().invoke(cli, ["benchmark", "--config", str(config), "--out", str(out), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    frames = pd.read_csv(out / "synthetic" / "frames.csv", dtype={"video": str})
+    videos = sorted(frames.video.unique())
+    assert len(videos) == 6 and set(frames.model) == {"medirl", "readout", "center_bias", "mean_map",
+                                                       "vanishing_point", "spectral_residual"}
+    for k in range(3):
+        split = kfold_splits(videos, 3, k, 0, 0.25)
+        tested = sorted(frames[frames.fold == k].video.unique())
+        assert tested == sorted(v for v, s in split.items() if s == "test")
+    per_video_fold = frames.groupby("video").fold.nunique()
+    assert (per_video_fold == 1).all()  # each video scored in one fold only
+    index = json.loads((out / "benchmark.json").read_text())
+    assert index["cross_validation"]["folds"] == 3 and len(index["cross_validation"]["fold_dirs"]) == 3
+    assert len([r for r in index["runs"] if r.startswith("medirl@")]) == 3
+    table = ResultTable.from_json(json.loads((out / "tables" / "synthetic_task.json").read_text()))
+    assert table.rows[:2] == ["medirl", "readout"]
+    for model in ("medirl", "readout", "mean_map"):
+        sub = frames[frames.model == model]
+        assert table.value(model, OVERALL, "CC") == pytest.approx(float(sub.CC.mean()), rel=1e-9)
+    # the pooled prediction folder holds every video's maps
+    pooled = out / "synthetic" / "predictions" / "medirl"
+    assert sorted(p.name for p in (pooled / "maps").iterdir()) == videos
+    # each fold trained on its own train part: no test video of fold k in fold k's training data
+    for k in range(3):
+        fold_index = json.loads((out / "folds" / str(k) / "benchmark.json").read_text())
+        run = Path(fold_index["runs"]["medirl@synthetic"])
+        trained = json.loads((run / "prepared" / "splits.json").read_text())
+        tested = set(frames[frames.fold == k].video.unique())
+        assert not tested & set(trained["train"]) and not tested & set(trained["val"])
