@@ -32,7 +32,10 @@ medirl:
   perception: {detector: yolov3_tiny, detector_min_score: 0.2, lead_min_score: 0.2}
   # Standardised reward-net input (ours, docs/method.md, Reward network): on the held-out videos
   # CC 0.670 / KLD 1.099 against 0.666 / 1.229 with the raw features (docs/results.md).
-  model: {input_norm: standardise}
+  # The map's rollout starts in every cell (model.map_start, docs/method.md): on the test's smaller demo
+  # (30 videos, 6 epochs) CC 0.616 / KLD 1.211 / s-AUC 0.586 against 0.610 / 1.270 / 0.558 from the eye's cell,
+  # where spectral residual's s-AUC of 0.559 had beaten it.
+  model: {input_norm: standardise, map_start: uniform}
   # One fixation per frame: at 15 fps a human fixation (200-400 ms) spans 3-6 frames, so K=1 is the
   # closest to human rates; the map is smoothed with the same Gaussian as the ground truth
   # (maps.sigma_px = 8 px, this world's "one degree"). Measured on the held-out videos (docs/results.md):

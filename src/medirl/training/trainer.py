@@ -34,7 +34,7 @@ from medirl.config.root import MedirlConfig
 from medirl.config.runs import create_run_dir
 from medirl.data.types import Dataset
 from medirl.model.checkpoint import atomic_write_text, save_checkpoint
-from medirl.model.medirl import GridModel
+from medirl.model.medirl import GridModel, MedirlModel
 from medirl.perception.cache import FeatureCache
 from medirl.training.data import TrainingData, check_losses, load_training_data, run_prepare
 from medirl.training.distributed import (
@@ -370,7 +370,7 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
                 parts = readout_loss(net, steps, len(batch), info.world)
             else:
                 steps = builder.build(mine, batch_flips).to(info.device)
-                parts = batch_loss(net, model, steps, tc, len(batch), info.world)
+                parts = batch_loss(net, cast(MedirlModel, model), steps, tc, len(batch), info.world)
             opt.zero_grad(set_to_none=True)
             parts.loss.backward()  # type: ignore[no-untyped-call]
             opt.step()

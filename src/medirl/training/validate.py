@@ -20,7 +20,7 @@ import numpy as np
 from medirl.data.prepare import resize_map
 from medirl.eval import metrics as M
 from medirl.model.config import PredictConfig
-from medirl.model.medirl import MedirlModel
+from medirl.model.medirl import GridModel
 from medirl.model.predict import make_predictor
 from medirl.perception.cache import FeatureCache
 from medirl.perception.features import FeatureStack
@@ -54,7 +54,7 @@ def validation_samples(data: TrainingData, limit: int | None, split: str = "val"
     return out if limit is None else out[:limit]
 
 
-def validate(model: MedirlModel, data: TrainingData, cache: FeatureCache, samples: Sequence[Sample],
+def validate(model: GridModel, data: TrainingData, cache: FeatureCache, samples: Sequence[Sample],
              predict: PredictConfig, size: tuple[int, int]) -> Validation:
     """Mean CC, KLD, s-AUC and NSS of the model's maps on ``samples`` at ``size = (h, w)``."""
     h, w = size
