@@ -142,9 +142,10 @@ def test_skips_are_counted(tmp_path: Path, rng: np.random.Generator) -> None:
     np.save(tmp_path / "gt" / "empty.npy", np.zeros((6, 8)))
     np.save(tmp_path / "pred" / "empty.npy", np.ones((6, 8)))
     fix = tmp_path / "FIX.csv"
-    fix.write_text("frame,x,y\na/0,1,1\na/0,40,1\nempty,2,2\n")
+    fix.write_text("frame,x,y\na/0,1,1\na/0,40,1\na/0,8,1\na/0,1,6\nempty,2,2\n")
     res = evaluate_dirs(tmp_path / "pred", tmp_path / "gt", read_fixations_csv(fix))
-    assert res.skipped == {"empty_gt_map": 1, "fixations_outside_frame": 1, "no_fixations": 2}
+    # x = 40 is far outside the 8x6 frame; x = W = 8 and y = H = 6 lie just past its last pixel
+    assert res.skipped == {"empty_gt_map": 1, "fixations_outside_frame": 3, "no_fixations": 2}
     rec = {r["frame"]: r for r in res.per_frame}
     assert "CC" not in rec["empty"] and "NSS" in rec["empty"] and "NSS" not in rec["b"]
 

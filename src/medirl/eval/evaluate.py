@@ -214,7 +214,8 @@ def evaluate_dirs(pred_dir: Path, gt_dir: Path, fixations: FixationTable | None 
         checked: dict[str, M.FloatArray] = {}
         for name, pts in fixations.points.items():
             H, W = shapes[name]
-            inside = (pts[:, 0] <= W) & (pts[:, 1] <= H)
+            # pixel j covers [j, j + 1): a point at x = W (or y = H) is past the last pixel
+            inside = (pts[:, 0] >= 0) & (pts[:, 0] < W) & (pts[:, 1] >= 0) & (pts[:, 1] < H)
             if not inside.all():
                 skipped["fixations_outside_frame"] += int((~inside).sum())
                 log.warning("%s: %d fixation(s) outside the %dx%d frame excluded", name,

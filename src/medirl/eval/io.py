@@ -116,10 +116,19 @@ def read_fixations_csv(path: Path) -> FixationTable:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"fixation file not found: {path}")
+    try:
+        return _parse_fixations_csv(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (undecodable byte at offset {exc.start})") from None
+    except csv.Error as exc:  # e.g. a NUL byte
+        raise ValueError(f"{path}: not a readable CSV file ({exc})") from None
+
+
+def _parse_fixations_csv(path: Path) -> FixationTable:
     required, optional = ("frame", "x", "y"), ("video", "observer")
     rows: dict[str, list[tuple[float, float]]] = {}
     table = FixationTable()
-    with open(path, newline="") as fh:
+    with open(path, newline="", encoding="utf-8") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
         if header is None:

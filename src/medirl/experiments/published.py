@@ -44,7 +44,14 @@ def read_published(path: Path) -> pd.DataFrame:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"published values: no file {path}")
-    table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True)
+    try:
+        table = pd.read_csv(path, dtype=str, keep_default_na=False, skipinitialspace=True, encoding="utf-8")
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"{path}: empty file; expected a header {','.join(REQUIRED_COLUMNS)}[,source]") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (undecodable byte at offset {exc.start})") from None
+    except pd.errors.ParserError as exc:
+        raise ValueError(f"{path}: not a readable CSV file ({' '.join(str(exc).split())})") from None
     missing = [c for c in REQUIRED_COLUMNS if c not in table.columns]
     if missing:
         raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; expected "
