@@ -138,6 +138,72 @@ def _config_python_tag(tmp: Path) -> object:
         assert not marker.exists(), "a YAML tag ran code"
 
 
+def _fixtures() -> object:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    import experiments_fixtures
+
+    return experiments_fixtures
+
+
+def _read_all(name: str, root: Path) -> object:
+    """Open dataset ``name`` and read every frame of every video (pixels, maps, fixations)."""
+    ds = open_dataset(name, root)
+    for video in ds.video_names():
+        for _ in ds.video(video).frames():
+            pass
+    return ds
+
+
+def _dreyeve_bad_design(tmp: Path) -> object:
+    _fixtures().write_dreyeve(tmp / "d")  # type: ignore[attr-defined]
+    design = tmp / "d" / "dr(eye)ve_design.txt"
+    design.write_text(design.read_text().replace("2\tEvening", "two\tEvening"))
+    return open_dataset("dreyeve", tmp / "d")
+
+
+def _dreyeve_bad_speed(tmp: Path) -> object:
+    _fixtures().write_dreyeve(tmp / "d")  # type: ignore[attr-defined]
+    speed = tmp / "d" / "02" / "speed_course_coord.txt"
+    speed.write_text(speed.read_text().replace("\t42\t", "\tfast\t"))
+    return _read_all("dreyeve", tmp / "d")
+
+
+def _dreyeve_cut_video(tmp: Path) -> object:
+    _fixtures().write_dreyeve(tmp / "d")  # type: ignore[attr-defined]
+    _truncate(tmp / "d" / "38" / "video_garmin.avi")
+    return _read_all("dreyeve", tmp / "d")
+
+
+def _bdda_empty_gaze_video(tmp: Path) -> object:
+    _fixtures().write_bdda(tmp / "b")  # type: ignore[attr-defined]
+    (tmp / "b" / "training" / "gazemap_videos" / "1001_pure_hm.mp4").write_bytes(b"")
+    return _read_all("bdda", tmp / "b")
+
+
+def _dada_bad_split_file(tmp: Path) -> object:
+    _fixtures().write_dada2000(tmp / "c")  # type: ignore[attr-defined]
+    (tmp / "c" / "train_file.json").write_text('[["1", "001"], ["1", ')
+    return open_dataset("dada2000", tmp / "c")
+
+
+def _dada_mat_without_variable(tmp: Path) -> object:
+    _fixtures().write_dada2000(tmp / "c")  # type: ignore[attr-defined]
+    scipy.io.savemat(tmp / "c" / "1" / "002" / "fixation" / "maps" / "0003.mat", {"J": np.zeros((2, 2))})
+    return _read_all("dada2000", tmp / "c")
+
+
+LOADER_CASES = [
+    Case("dreyeve_bad_design_line", _dreyeve_bad_design, ("dr(eye)ve_design.txt",)),
+    Case("dreyeve_bad_speed_value", _dreyeve_bad_speed, ("speed_course_coord.txt",)),
+    Case("dreyeve_truncated_video", _dreyeve_cut_video, ("video_garmin.avi",)),
+    Case("bdda_empty_gaze_video", _bdda_empty_gaze_video, ("1001_pure_hm.mp4",)),
+    Case("dada2000_bad_split_file", _dada_bad_split_file, ("train_file.json",)),
+    Case("dada2000_mat_without_variable", _dada_mat_without_variable, ("0003.mat", "['J']")),
+]
+
+
 ERROR_CASES = [
     Case("config_python_tag", _config_python_tag, ("evil.yaml, line 1", "not valid YAML", "python/object/apply")),
     Case("card_wrong_channel_count", _card_wrong_channels, ("m.json", "8 channels")),
@@ -151,7 +217,7 @@ ERROR_CASES = [
 ]
 
 
-@pytest.mark.parametrize("case", ERROR_CASES, ids=[c.id for c in ERROR_CASES])
+@pytest.mark.parametrize("case", ERROR_CASES + LOADER_CASES, ids=[c.id for c in ERROR_CASES + LOADER_CASES])
 def test_malformed_input_is_an_error_naming_it(case: Case, tmp_path: Path) -> None:
     from medirl.config.base import ConfigError
 
