@@ -417,10 +417,12 @@ class BenchmarkRunner:
                 "model_seconds": {m: float(sum(r.index["tests"][spec.key]["model_seconds"].get(m, 0.0) for r in results))
                                   for m in first["model_seconds"]},
                 "tables": {}, "predictions": predictions}
-            self._tabulate(spec, frames, published, tables, test_info, f"test parts of {folds} folds")
-            index["tests"][spec.key] = test_info
-            if cfg.cross_dataset:
-                cross.append(frames[frames["variant"].isin([m.name for m in self.learned_models()])])
+            self._tabulate(spec, frames, published, tables, test_info, f"test parts of {folds} folds", index, cross)
+        return self._conclude(index, tables, all_frames, cross)
+
+    def _conclude(self, index: dict[str, Any], tables: dict[str, ResultTable], all_frames: dict[str, pd.DataFrame],
+                  cross: list[pd.DataFrame]) -> BenchmarkResult:
+        """The cross-dataset tables, then ``OUT/benchmark.json`` and ``OUT/plan.json``."""
         self._cross_tables(cross, tables, index)
         index["steps"] = [asdict(s) for s in self.steps]
         (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
@@ -428,9 +430,14 @@ class BenchmarkRunner:
         return BenchmarkResult(self.out, tables, all_frames, self.steps, index)
 
     def _tabulate(self, spec: DatasetSpec, frames: pd.DataFrame, published: pd.DataFrame | None,
-                  tables: dict[str, ResultTable], test_info: dict[str, Any], split_text: str) -> None:
-        """The tables of one test dataset (one per grouping, and beside the published values) into ``OUT/tables``."""
+                  tables: dict[str, ResultTable], test_info: dict[str, Any], split_text: str,
+                  index: dict[str, Any], cross: list[pd.DataFrame]) -> None:
+        """The tables of one test dataset (one per grouping, and beside the published values) into ``OUT/tables``;
+        its entry in ``index`` and, for Table 3, its learned rows in ``cross``."""
         cfg = self.config
+        index["tests"][spec.key] = test_info
+        if cfg.cross_dataset:
+            cross.append(frames[frames["variant"].isin([m.name for m in self.learned_models()])])
         main = frames[frames["model"].isin([m.name for m in cfg.models])]
         for g in cfg.group_by:
             if main[g].isna().all():
@@ -574,15 +581,8 @@ class BenchmarkRunner:
                                          "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)
                                                          for m in self.learned_models() if cfg.write_predictions}}
             split_text = spec.split if self.fold is None else f"{spec.split} (fold {self.fold[0]} of {self.fold[1]})"
-            self._tabulate(spec, frames, published, tables, test_info, split_text)
-            index["tests"][spec.key] = test_info
-            if cfg.cross_dataset:
-                cross.append(frames[frames["variant"].isin([m.name for m in self.learned_models()])])
-        self._cross_tables(cross, tables, index)
-        index["steps"] = [asdict(s) for s in self.steps]
-        (self.out / "benchmark.json").write_text(json.dumps(index, indent=2, default=str) + "\n")
-        self.write_plan(self.steps)
-        return BenchmarkResult(self.out, tables, all_frames, self.steps, index)
+            self._tabulate(spec, frames, published, tables, test_info, split_text, index, cross)
+        return self._conclude(index, tables, all_frames, cross)
 
     def _in_domain(self, checkpoints: dict[str, Path], test_key: str) -> tuple[str, Path]:
         """The checkpoint of the main table: trained on the test dataset itself, else on the first train dataset."""

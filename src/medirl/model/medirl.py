@@ -78,6 +78,15 @@ class GridModel(nn.Module):
             # Learned by the trainer from its maps (set_prior), so saved with the weights.
             self.register_buffer("prior", torch.zeros(1, 1, *self.grid))
 
+    def conv_net(self, outputs: int) -> RewardNet:
+        """The conv net of ``config`` on these features with ``outputs`` channels per cell (and the prior side map)."""
+        c = self.config
+        return RewardNet(
+            self.feature_channels, channels=c.conv_channels, n_tasks=N_TASKS, n_actions=outputs,
+            use_speed=c.use_speed, speed_features=c.speed_features, speed_scale_kmh=c.speed_scale_kmh,
+            kernel_size=c.kernel_size, coord_maps=c.coord_maps, side_maps=1 if c.prior_map else 0,
+        )
+
     def set_input_statistics(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         """Per-channel ``mean [C]`` and ``std [C]`` (> 0) of the training features (``input_norm=standardise``)."""
         if self.config.input_norm != "standardise":
@@ -137,18 +146,7 @@ class MedirlModel(GridModel):
         irl: IRLConfig | None = None,
     ) -> None:
         super().__init__(config, feature_channels, groups, grid, irl)
-        self.reward_net = RewardNet(
-            feature_channels,
-            channels=config.conv_channels,
-            n_tasks=N_TASKS,
-            n_actions=N_ACTIONS,
-            use_speed=config.use_speed,
-            speed_features=config.speed_features,
-            speed_scale_kmh=config.speed_scale_kmh,
-            kernel_size=config.kernel_size,
-            coord_maps=config.coord_maps,
-            side_maps=1 if config.prior_map else 0,
-        )
+        self.reward_net = self.conv_net(N_ACTIONS)
         self._mdps: dict[tuple[int, int], GridMDP] = {}
 
     @classmethod

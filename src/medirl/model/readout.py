@@ -16,8 +16,7 @@ import torch
 
 from medirl.irl.config import IRLConfig
 from medirl.model.config import ModelConfig
-from medirl.model.medirl import N_TASKS, GridModel
-from medirl.model.reward_net import RewardNet
+from medirl.model.medirl import GridModel
 
 
 class ReadoutModel(GridModel):
@@ -34,11 +33,7 @@ class ReadoutModel(GridModel):
         irl: IRLConfig | None = None,
     ) -> None:
         super().__init__(config, feature_channels, groups, grid, irl)
-        self.net = RewardNet(
-            feature_channels, channels=config.conv_channels, n_tasks=N_TASKS, n_actions=1, use_speed=config.use_speed,
-            speed_features=config.speed_features, speed_scale_kmh=config.speed_scale_kmh,
-            kernel_size=config.kernel_size, coord_maps=config.coord_maps, side_maps=1 if config.prior_map else 0,
-        )
+        self.net = self.conv_net(1)
 
     def forward(self, H: torch.Tensor, task: torch.Tensor, speed_kmh: torch.Tensor | None = None) -> torch.Tensor:
         """Log-map ``[B, n*m]`` (log-probabilities over the cells) of sharp features ``H [B, C, n, m]``."""
