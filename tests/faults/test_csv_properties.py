@@ -8,6 +8,7 @@ import io
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -104,3 +105,58 @@ def test_the_valid_files_read_whole() -> None:
     table = read_fixations_csv(_write(FIXATIONS.encode(), "fix.csv"))
     assert {k: len(v) for k, v in table.points.items()} == {"a/0": 2, "b": 1}
     assert len(read_published(_write(PUBLISHED.encode(), "published.csv"))) == 3
+
+
+GENERIC_FIXATIONS = "video,frame,x,y,observer\nv1,0,10.5,20,o1\nv1,1,11,21,o1\nv2,0,5,5,o2\n"
+EYECAR = ('"","frame","stimulusName","pupilLeft","pupilRight","DistanceLeft","DistanceRight","GazeX","GazeY",'
+          '"FixationSeq","FixationDuration"\n'
+          '"1",1,"Day_Rain_High_1",3.9,3.96,721.1,723.7,900,500,1,300\n'
+          '"2",2,"Day_Rain_High_1",3.9,3.96,721.1,723.7,902,501,1,300\n'
+          '"3",NA,NA,NA,NA,NA,NA,NA,NA,NA,NA\n')
+
+
+def _check_table(data: bytes) -> None:
+    """The loaders' table reader: a DatasetFormatError naming the file, or one row per data record."""
+    from medirl.data.datasets import DatasetFormatError
+    from medirl.data.datasets.tables import column_as_float, read_table
+
+    path = _write(data, "fixations.csv")
+    try:
+        frame = read_table(path, ("video", "frame", "x", "y"), ("observer",), text_columns=("video", "observer"))
+        column_as_float(frame, "x", path)
+    except DatasetFormatError as exc:
+        assert str(path) in str(exc), exc
+        return
+    assert len(frame) == len(frame["_line"].unique())
+
+
+def _check_eyecar(data: bytes) -> None:
+    """EyeCar exports: an error naming the file, or every row either kept or counted as padding."""
+    from medirl.data.datasets import DatasetFormatError
+    from medirl.data.datasets.base import LoadReport
+    from medirl.data.datasets.eyecar import read_participant
+
+    path = _write(data, "ID1Frame.csv")
+    report = LoadReport()
+    try:
+        rows = read_participant(path, report)
+    except DatasetFormatError as exc:
+        assert str(path) in str(exc), exc
+        return
+    import pandas as pd
+
+    records = len(pd.read_csv(path, na_values=["NA"], keep_default_na=False, dtype={"stimulusName": str}))
+    assert len(rows) + report.corrected.get("na_padding_rows_dropped", 0) == records  # kept or counted
+    assert np.isfinite(rows["GazeX"].dropna()).all() and (rows["GazeX"].dropna() < 1920).all()
+
+
+@SETTINGS
+@given(st.one_of(st.binary(max_size=300), _edits(GENERIC_FIXATIONS)))
+def test_loader_table_reader_on_random_and_edited_files(data: bytes) -> None:
+    _check_table(data)
+
+
+@SETTINGS
+@given(st.one_of(st.binary(max_size=300), _edits(EYECAR)))
+def test_eyecar_reader_on_random_and_edited_files(data: bytes) -> None:
+    _check_eyecar(data)
