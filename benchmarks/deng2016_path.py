@@ -44,6 +44,8 @@ ROWS: list[tuple[str, list[str], bool]] = [
     ("model.map_start=uniform", ["medirl.model.map_start=uniform"], True),
     ("model.conv_channels=[128,64,64,32]", ["medirl.model.conv_channels=[128,64,64,32]"], True),
     ("perception.x_channels=112 (= the single_frame_maps preset)", ["medirl.perception.x_channels=112"], True),
+    ("probe: the preset without model.prior_map", ["medirl.model.prior_map=false"], False),
+    ("probe: the preset with the paper's reward net 52-34-20-20", ["medirl.model.conv_channels=[52,34,20,20]"], False),
 ]
 MODELS = ("medirl", "readout", "mean_map")
 METRICS = ("CC", "KLD", "NSS", "sAUC")
