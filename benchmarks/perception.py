@@ -7,6 +7,7 @@ or ../shared/data/deng2016-dev): a 16:9 crop that zooms in 1 % per frame, as whe
 forward, 24 frames per photograph at 1024x576.
 
     python benchmarks/perception.py [--photos 5] [--frames 24] [--threads 2]
+    python benchmarks/perception.py --preset single_frame_maps --throughput-only   # a training preset's encoder
 """
 
 from __future__ import annotations
@@ -76,6 +77,8 @@ def main() -> None:
     ap.add_argument("--photos", type=int, default=5)
     ap.add_argument("--frames", type=int, default=24)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--preset", default=None, help="the perception section of a training preset (e.g. single_frame_maps)")
+    ap.add_argument("--throughput-only", action="store_true", help="only the throughput and stage tables")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)
@@ -84,8 +87,15 @@ def main() -> None:
         raise SystemExit(f"no photographs under {DENG}/traffic_images (set MEDIRL_DENG2016_ROOT)")
     videos = [pseudo_video(p, args.frames) for p in photos]
     n_frames = sum(len(v) for v in videos)
-    cfg = PerceptionConfig()
+    if args.preset:
+        from medirl.config.presets import preset_path
+        from medirl.config.root import load_config
+
+        cfg = load_config([preset_path(args.preset)]).perception
+    else:
+        cfg = PerceptionConfig()
     enc = Encoder(cfg)
+    size = f"{cfg.input_height}x{cfg.input_width}"
 
     # 1. end-to-end throughput (median of 3 passes over all videos, batch 8, tracker reset per video)
     def run_all() -> None:
@@ -103,6 +113,16 @@ def main() -> None:
     stage = {name: secs * 1000 / (3 * n_frames) for name, secs in enc.timings.items()}
     raw = [f for v in videos for f in v]
     det_ms = median_ms(lambda: [enc.detector.detect([f], (144, 256)) for f in raw[:24]]) / 24
+    if args.throughput_only:
+        print(f"## encoder throughput ({n_frames} frames of {len(videos)} pseudo-videos, 1024x576 in, {size} model "
+              f"input{f', preset {args.preset}' if args.preset else ''}, {args.threads} threads)\n")
+        print(f"| measure | value |\n| --- | --- |\n| encoder throughput | {fps:.1f} frames/s ({total_ms / n_frames:.1f} "
+              "ms/frame) |")
+        print("\n| stage (encoder's clocks) | ms/frame |\n| --- | --- |")
+        for name, ms in stage.items():
+            print(f"| {name} | {ms:.1f} |")
+        print(f"| (one detector call on a keyframe) | {det_ms:.1f} |")
+        return
 
     # 3. detection accuracy of the speed tricks against detecting every frame at native input
     ref_det = build_detector(cfg.detector, min_score=cfg.detector_min_score)
