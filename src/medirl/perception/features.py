@@ -59,6 +59,11 @@ class FeatureStack:
                             speed_kmh=self.speed_kmh[index], lane_change=self.lane_change[index],
                             signal=self.signal[index])
 
+    def mirrored(self) -> FeatureStack:
+        """The stack mirrored left to right (the grid's column axis of ``H`` and ``L``); ``extras`` stay behind."""
+        return FeatureStack(H=self.H.flip(-1), L=self.L.flip(-1), groups=self.groups, task=self.task,
+                            speed_kmh=self.speed_kmh, lane_change=self.lane_change, signal=self.signal)
+
     def group(self, name: str, sharp: bool = True) -> torch.Tensor:
         """The channels of group ``name`` from ``H`` (``sharp``) or ``L``."""
         if name not in self.groups:

@@ -16,7 +16,7 @@ import torch
 
 from medirl.perception.cache import FeatureCache
 from medirl.training.data import Sample, TrainingData
-from medirl.training.steps import LossParts, Steps
+from medirl.training.steps import LossParts, Steps, mirror_grid_map, read_samples
 
 
 def readout_steps(data: TrainingData, cache: FeatureCache, samples: Sequence[Sample],
@@ -29,17 +29,17 @@ def readout_steps(data: TrainingData, cache: FeatureCache, samples: Sequence[Sam
     task: list[int] = []
     speed: list[float] = []
     maps: list[np.ndarray] = []
-    for i, sample in enumerate(samples):
+    for i, (sample, stack) in enumerate(zip(samples, read_samples(cache, samples), strict=True)):
         flip = bool(flips[i]) if flips is not None else False
-        stack = cache.read(sample.video, list(sample.frames))
+        if flip:
+            stack = stack.mirrored()
         for t, frame in enumerate(sample.frames):
             grid_map = data.target(sample.video, frame).grid_map
             if grid_map is None:
                 continue
-            H = stack.H[t]
             if flip:
-                H, grid_map = H.flip(-1), np.ascontiguousarray(grid_map.reshape(n, m)[:, ::-1].reshape(-1))
-            states.append(H)
+                grid_map = mirror_grid_map(grid_map, data.grid)
+            states.append(stack.H[t])
             task.append(int(stack.task[t]))
             speed.append(float(stack.speed_kmh[t]))
             maps.append(grid_map)

@@ -74,6 +74,25 @@ def saccade_trajectory(mdp: GridMDP, here: int, goal: int) -> tuple[torch.Tensor
     return torch.tensor(states, dtype=torch.long), torch.tensor(actions, dtype=torch.long)
 
 
+def mirror_grid_map(grid_map: np.ndarray, grid: tuple[int, int]) -> np.ndarray:
+    """A row-major ``[n*m]`` grid map mirrored left to right."""
+    return np.ascontiguousarray(grid_map.reshape(grid)[:, ::-1].reshape(-1))
+
+
+def read_samples(cache: FeatureCache, samples: Sequence[Sample]) -> list[FeatureStack]:
+    """The feature stacks of ``samples``, in one concurrent batch read where the cache offers one."""
+    read_batch = getattr(cache, "read_batch", None)
+    if read_batch is None or not samples:
+        return [cache.read(s.video, list(s.frames)) for s in samples]
+    whole = read_batch([(s.video, list(s.frames)) for s in samples])
+    out, row = [], 0
+    for s in samples:
+        sl = slice(row, row + len(s.frames))
+        out.append(whole.select(sl))
+        row = sl.stop
+    return out
+
+
 class StepBuilder:
     """Builds :class:`Steps` of samples from the feature cache and the targets (teacher forcing)."""
 
@@ -105,19 +124,6 @@ class StepBuilder:
         E = fovea_masks(self.grid, torch.from_numpy(cell[None]), self.radius)[0]
         return update_state(O, H, E), update_acuity(A, E)
 
-    def _read(self, samples: Sequence[Sample]) -> list[FeatureStack]:
-        """The feature stacks of ``samples``, in one concurrent batch read where the cache offers one."""
-        read_batch = getattr(self.cache, "read_batch", None)
-        if read_batch is None or not samples:
-            return [self.cache.read(s.video, list(s.frames)) for s in samples]
-        whole = read_batch([(s.video, list(s.frames)) for s in samples])
-        out, row = [], 0
-        for s in samples:
-            sl = slice(row, row + len(s.frames))
-            out.append(whole.select(sl))
-            row = sl.stop
-        return out
-
     def build(self, samples: Sequence[Sample], flips: Sequence[bool] | None = None) -> Steps:
         """The steps of ``samples``; ``flips[i]`` mirrors sample ``i`` left to right (features, maps and cells).
 
@@ -136,12 +142,11 @@ class StepBuilder:
         trajectories: list[tuple[torch.Tensor, torch.Tensor]] = []
         map_rows: list[int] = []
         maps: list[np.ndarray] = []
-        stacks = self._read(samples)
+        stacks = read_samples(self.cache, samples)
         for i, (sample, stack) in enumerate(zip(samples, stacks, strict=True)):
             flip = bool(flips[i]) if flips is not None else False
             if flip:
-                stack = FeatureStack(H=stack.H.flip(-1), L=stack.L.flip(-1), groups=stack.groups, task=stack.task,
-                                     speed_kmh=stack.speed_kmh, lane_change=stack.lane_change, signal=stack.signal)
+                stack = stack.mirrored()
             O = stack.L[0].clone()
             A = torch.zeros(n, m)
             last: np.ndarray | None = None
@@ -156,7 +161,7 @@ class StepBuilder:
                 if flip:
                     cells = np.stack([cells[:, 0], m - 1 - cells[:, 1]], axis=1) if len(cells) else cells
                     if grid_map is not None:
-                        grid_map = np.ascontiguousarray(grid_map.reshape(n, m)[:, ::-1].reshape(-1))
+                        grid_map = mirror_grid_map(grid_map, self.grid)
                 H = stack.H[t]
                 if self.carry == "acuity" and t > 0:
                     A = self.memory * A
