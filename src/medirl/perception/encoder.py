@@ -55,10 +55,12 @@ from medirl.perception.grid import paint_boxes, pool_to_grid
 from medirl.perception.lanes import LaneEstimate, LaneTracker, lane_mask
 from medirl.perception.lead import select_lead_vehicle
 from medirl.perception.roi import depth_amplified, paint_instances, ps_roi_pool
+from medirl.perception.runtime import backbone_runtime
 from medirl.perception.task import f_task, signal_present
 
 #: Fields of :class:`PerceptionConfig` that do not change the features (excluded from the hash).
-_NOT_FEATURES = frozenset({"batch_size", "device", "cache_dtype"})
+# the runtime changes the features only by float32 round-off (tests/perception/test_runtime.py)
+_NOT_FEATURES = frozenset({"batch_size", "device", "cache_dtype", "runtime"})
 
 
 def group_layout(x_channels: int, roi_bins: int) -> dict[str, slice]:
@@ -111,6 +113,7 @@ class Encoder:
         if self.backbone.native_channels < cfg.x_channels:
             raise ValueError(f"perception.x_channels={cfg.x_channels} exceeds backbone {cfg.backbone}'s "
                              f"{self.backbone.native_channels} channels")
+        self.backbone = backbone_runtime(self.backbone, cfg.runtime, cfg.device, self.shape)
         self.detector = detector or build_detector(
             cfg.detector, cfg.detector_weights, cfg.pretrained, cfg.detector_min_score,
             tuple(cfg.detector_input) if cfg.detector_input else None, cfg.device)  # type: ignore[arg-type]

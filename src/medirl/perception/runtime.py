@@ -1,0 +1,111 @@
+"""Where the scene backbone runs: eager torch, or ONNX Runtime on CPU (``perception.runtime``).
+
+ONNX Runtime fuses the depthwise-separable blocks of EfficientNet-Lite0 and MobileNetV2 and runs
+them several times faster than eager torch on a laptop CPU (docs/benchmarks.md, "The backbone's
+runtime"). The network is exported from the torch module in memory, for the encoder's one input
+size, when the encoder is built; its features match eager torch's to float32 round-off
+(tests/perception/test_runtime.py states the tolerance). Torch stays the fallback: on CUDA, and
+wherever ``onnxruntime`` is not installed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import io
+import warnings
+from typing import Any
+
+import numpy as np
+import torch
+
+from medirl.perception.backbones import Backbone
+
+RUNTIMES = ("auto", "torch", "onnxruntime")
+
+#: ONNX Runtime sessions by (weights fingerprint, input size, threads): an encoder built again in the
+#: same process (tests, benchmarks, the folds of a cross-validation) reuses the export
+_SESSIONS: dict[tuple[str, tuple[int, int], int], Any] = {}
+
+
+def resolve_runtime(runtime: str, device: str) -> str:
+    """``auto`` -> ``onnxruntime`` on CPU where it is installed, else ``torch``; others are checked."""
+    if runtime not in RUNTIMES:
+        raise ValueError(f"perception.runtime must be one of {', '.join(RUNTIMES)}, got {runtime!r}")
+    installed = importlib.util.find_spec("onnxruntime") is not None
+    on_cpu = torch.device(device).type == "cpu"
+    if runtime == "auto":
+        return "onnxruntime" if installed and on_cpu else "torch"
+    if runtime == "onnxruntime" and not on_cpu:
+        raise ValueError(f"perception.runtime=onnxruntime runs on the CPU only; perception.device is {device!r}")
+    if runtime == "onnxruntime" and not installed:
+        raise ValueError("perception.runtime=onnxruntime needs the onnxruntime package (pip install onnxruntime)")
+    return runtime
+
+
+def weights_fingerprint(module: torch.nn.Module) -> str:
+    """SHA-256 of a module's class, parameter and buffer names, shapes and values."""
+    digest = hashlib.sha256(type(module).__qualname__.encode())
+    for key, value in module.state_dict().items():
+        digest.update(key.encode())
+        digest.update(str(tuple(value.shape)).encode())
+        digest.update(value.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+def export_session(backbone: Backbone, input_shape: tuple[int, int], threads: int) -> Any:
+    """``backbone`` exported to ONNX in memory at ``input_shape`` (any batch), as a CPU session."""
+    import onnxruntime as ort
+
+    example = torch.zeros((1, 3) + tuple(input_shape))
+    buffer = io.BytesIO()
+    with warnings.catch_warnings():
+        # the tracer's notes on Python-side padding arithmetic: the input size is fixed by design
+        warnings.simplefilter("ignore")
+        torch.onnx.export(backbone.cpu().eval(), (example,), buffer,  # type: ignore[arg-type]
+                          input_names=["image"], output_names=["features"], dynamic_axes={"image": {0: "batch"}, "features": {0: "batch"}},
+                          opset_version=17, dynamo=False)
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    return ort.InferenceSession(buffer.getvalue(), options, providers=["CPUExecutionProvider"])
+
+
+class OnnxBackbone:
+    """A :class:`Backbone` exported to ONNX and run by an ONNX Runtime session on the CPU.
+
+    Called like the torch module: normalised ``[B, 3, H, W]`` float32 -> ``[B, C_native, H/s, W/s]``,
+    for the one ``(H, W)`` it was exported at (the encoder's input size) and any batch size.
+    """
+
+    def __init__(self, backbone: Backbone, input_shape: tuple[int, int], threads: int | None = None) -> None:
+        self.name = backbone.name
+        self.stride = backbone.stride
+        self.native_channels = backbone.native_channels
+        self.mean = backbone.mean
+        self.std = backbone.std
+        self.input_shape: tuple[int, int] = (int(input_shape[0]), int(input_shape[1]))
+        threads = threads or torch.get_num_threads()
+        key = (weights_fingerprint(backbone), self.input_shape, threads)
+        if key not in _SESSIONS:
+            _SESSIONS[key] = export_session(backbone, self.input_shape, threads)
+        self.session = _SESSIONS[key]
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        return self.forward(x)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if tuple(x.shape[2:]) != self.input_shape:
+            raise ValueError(f"the ONNX backbone was exported for {self.input_shape[0]}x{self.input_shape[1]} "
+                             f"input, got {x.shape[2]}x{x.shape[3]}")
+        image = np.ascontiguousarray(x.detach().cpu().float().numpy())
+        return torch.from_numpy(self.session.run(None, {"image": image})[0])
+
+
+def backbone_runtime(backbone: Backbone, runtime: str, device: str,
+                     input_shape: tuple[int, int]) -> Backbone | OnnxBackbone:
+    """``backbone`` as the resolved ``runtime`` runs it (torch: unchanged)."""
+    if resolve_runtime(runtime, device) == "onnxruntime":
+        return OnnxBackbone(backbone, input_shape)
+    return backbone
