@@ -189,7 +189,8 @@ def test_writer_outputs(
             break
         frames.append(frame)
     cap.release()
-    assert len(frames) == 3 and frames[0].shape == (90, 106, 3)  # padded to even width
+    # predict.overlay_width = 640 by default; the height keeps the 105x90 frame's aspect (549), padded to even
+    assert len(frames) == 3 and frames[0].shape == (550, 640, 3)
     assert not (out / "photo_overlay.mp4").exists()
     with pytest.raises(ValueError, match="folder name"):
         PredictionWriter(tmp_path / "o2").write("../x", preds[0])

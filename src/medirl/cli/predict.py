@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import collections
-import itertools
 import json
 import logging
 import time
@@ -30,14 +28,15 @@ def _parse_point(text: str | None) -> tuple[float, float] | None:
     return x, y
 
 
-def _file_frames(path: Path) -> tuple[str, float | None, int, Iterator[Any]]:
-    """A video file or a single image as ``(video name, fps, n frames, Frame iterator)``."""
+def _file_source(path: Path) -> Any:
+    """A video file or a single image as a :class:`~medirl.model.stream.FrameSource`."""
     from medirl.data.datasets.base import VideoFileReader, read_image_rgb
     from medirl.data.types import Frame
+    from medirl.model.stream import FrameSource
 
     if path.suffix.lower() in IMAGE_SUFFIXES:
         image = read_image_rgb(path)
-        return path.stem, None, 1, iter([Frame(path.stem, 0, 0.0, image, [])])
+        return FrameSource(path.stem, None, iter([Frame(path.stem, 0, 0.0, image, [])]), 1, kind="image")
     reader = VideoFileReader(path)
     fps = reader.fps or None
 
@@ -48,13 +47,14 @@ def _file_frames(path: Path) -> tuple[str, float | None, int, Iterator[Any]]:
         finally:
             reader.close()
 
-    return path.stem, fps, len(reader), frames()
+    return FrameSource(path.stem, fps, frames(), len(reader), kind="video")
 
 
-def _folder_frames(folder: Path) -> tuple[str, float | None, int, Iterator[Any]]:
+def _folder_source(folder: Path) -> Any:
     """The images of ``folder`` as the frames of one video named after it (numbered files in number order)."""
     from medirl.data.datasets.base import numbered_files, read_image_rgb
     from medirl.data.types import Frame
+    from medirl.model.stream import FrameSource
 
     numbered = numbered_files(folder, IMAGE_SUFFIXES)
     files = [numbered[k] for k in sorted(numbered)] if numbered else sorted(
@@ -64,35 +64,50 @@ def _folder_frames(folder: Path) -> tuple[str, float | None, int, Iterator[Any]]
     others = [p.name for p in folder.iterdir() if p.is_file() and p not in files]
     if others:
         log.warning("--frames %s: ignoring %d non-frame file(s), e.g. %s", folder, len(others), others[0])
-    return folder.name, None, len(files), (Frame(folder.name, i, 0.0, read_image_rgb(p), []) for i, p in enumerate(files))
+    frames = (Frame(folder.name, i, 0.0, read_image_rgb(p), []) for i, p in enumerate(files))
+    return FrameSource(folder.name, None, frames, len(files), kind="frames")
 
 
-def _encoded(frames: Iterator[Any], video: str, encoder: Any, cache: Any, batch: int) -> Iterator[tuple[Any, Any]]:
-    """``(Frame, unbatched FeatureStack)`` pairs, encoding (or reading from the cache) ``batch`` frames at a time."""
+def _parse_size(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"expected WIDTHxHEIGHT, e.g. 1280x720, got {text!r}", param_hint="--stream-size") from None
+    if w <= 0 or h <= 0:
+        raise click.BadParameter(f"expected a positive WIDTHxHEIGHT, got {text!r}", param_hint="--stream-size")
+    return w, h
 
-    if encoder is not None:
-        encoder.reset()
-    while True:
-        chunk = list(itertools.islice(frames, batch))
-        if not chunk:
-            return
-        for f in chunk:
-            if f.image is None:
-                raise ValueError(f"video {video!r} frame {f.index}: no pixels to predict on")
-        if cache is not None:
-            stack = cache.read(video, [f.index for f in chunk])
-        else:
-            stack = encoder.encode_frames(chunk)
-        for i, f in enumerate(chunk):
-            yield f, stack.select(i)
+
+def _live_source(spec: str, size: tuple[int, int] | None, fps: float | None) -> Any:
+    """Live input: ``-`` (raw RGB24 frames of ``size`` on stdin), a camera index, or a capture device path."""
+    import sys
+
+    from medirl.data.datasets.live import capture_frames, raw_rgb_frames
+    from medirl.model.stream import FrameSource
+
+    if spec == "-":
+        if size is None:
+            raise click.UsageError("--video - reads raw RGB24 frames from stdin and needs --stream-size WIDTHxHEIGHT")
+        return FrameSource("stdin", fps, raw_rgb_frames(sys.stdin.buffer, size, fps), None, live=True, kind="live")
+    target: int | str = int(spec) if spec.isdigit() else spec
+    name = f"camera{spec}" if isinstance(target, int) else Path(spec).name
+    frames, device_fps = capture_frames(target)
+    return FrameSource(name, fps or device_fps, frames, None, live=True, kind="live")
 
 
 @click.command("predict")
 @click.option("--checkpoint", default=None, type=click.Path(exists=True, path_type=Path),
               help="A .safetensors checkpoint (with its .json card) or a training run directory (best.safetensors). "
                    "Default: the model in the box (src/medirl/resources/models, see its MODEL_CARD.md).")
-@click.option("--video", "video_file", type=click.Path(exists=True, dir_okay=False, path_type=Path),
-              help="A video file, or one image (a one-frame video named after the image).")
+@click.option("--video", "video_spec", metavar="FILE|INDEX|DEVICE|-",
+              help="A video file, or one image (a one-frame video named after the image). Live input: a camera "
+                   "index (0), a capture device (/dev/video0) or - for raw RGB24 frames on stdin (with --stream-size); "
+                   "live fixations are printed to stdout as they are computed.")
+@click.option("--stream-size", "stream_size", default=None, metavar="WxH", help="Frame size of raw frames on stdin (--video -).")
+@click.option("--stream-fps", "stream_fps", default=None, type=click.FloatRange(min=0.0, min_open=True),
+              help="Frame rate of live input, for the overlay video (default: the device's, else predict.overlay_fps).")
 @click.option("--frames", "frames_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="A folder of frame images of one video (numbered files in number order, else by name).")
 @click.option("--dataset", "dataset_name", help="Dataset loader name (with --root), e.g. deng2016, dreyeve, synthetic.")
@@ -106,37 +121,48 @@ def _encoded(frames: Iterator[Any], video: str, encoder: Any, cache: Any, batch:
               help="Start point of each scanpath in frame pixels (default: the frame centre).")
 @config_options
 @user_errors
-def predict(checkpoint: Path | None, video_file: Path | None, frames_dir: Path | None, dataset_name: str | None,
-            root: Path | None, split: str | None, out: Path, cache_dir: Path | None, start_text: str | None,
-            config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
+def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | None, stream_fps: float | None,
+            frames_dir: Path | None, dataset_name: str | None, root: Path | None, split: str | None, out: Path,
+            cache_dir: Path | None, start_text: str | None, config_files: tuple[Path, ...],
+            overrides: tuple[str, ...]) -> None:
     """Predict fixation sequences and per-frame attention maps with a trained MEDIRL model.
 
     Writes OUT/maps/<video>/<frame>.npy (float32, sum 1) and .png, OUT/fixations.csv
-    (video,frame,k,x,y in pixels), OUT/<video>_overlay.mp4 and OUT/predict.json. When the
-    checkpoint sits in a run directory with config.yaml, that config is the base (so the
+    (video,frame,k,x,y in frame pixels), OUT/<video>_overlay.mp4 and OUT/predict.json. Maps of
+    videos and live input are written at the smoothing resolution (longest side 320; predict.json
+    gives each video's map size and scale), others at the frame's size (predict.map_size). When
+    the checkpoint sits in a run directory with config.yaml, that config is the base (so the
     encoder matches training); --config and --set apply on top.
     """
-    from tqdm import tqdm
-
-    from medirl.model.checkpoint import load_checkpoint, read_card, resolve_checkpoint
-    from medirl.model.predict import PredictionWriter, make_predictor
-
-    sources = [video_file is not None, frames_dir is not None, dataset_name is not None]
+    tic = time.perf_counter()
+    sources = [video_spec is not None, frames_dir is not None, dataset_name is not None]
     if sum(sources) != 1:
         raise click.UsageError("give exactly one of --video FILE, --frames DIR or --dataset NAME --root PATH")
     if (dataset_name is None) != (root is None):
         raise click.UsageError("--dataset and --root go together")
     if split is not None and dataset_name is None:
         raise click.UsageError("--split needs --dataset")
+    live = video_spec is not None and not Path(video_spec).is_file()
+    spec = video_spec or ""
+    if (stream_size is not None or stream_fps is not None) and not live:
+        raise click.UsageError("--stream-size and --stream-fps are for live input (--video INDEX|DEVICE|-)")
+    if live and spec != "-" and not spec.isdigit() and not Path(spec).exists():
+        raise click.UsageError(f"--video {spec}: no such file, camera index or device")
+    size = _parse_size(stream_size)
     start_px = _parse_point(start_text)
+    say = (lambda text: click.echo(text, err=True)) if live else click.echo
+    from medirl.model.checkpoint import load_checkpoint, read_card, resolve_checkpoint
+    from medirl.model.predict import PredictionWriter, check_features, make_predictor
+    from medirl.model.stream import predict_sources
+
     if checkpoint is None:
         from medirl.model.packaged import packaged_model
 
         checkpoint = packaged_model()
         trained = read_card(checkpoint).get("training_data", {})
-        click.echo(f"model: the packaged {checkpoint.parent.name} ({checkpoint}), trained on "
-                   f"{trained.get('dataset', '?')} ({trained.get('train_sequences', '?')} training and "
-                   f"{trained.get('val_sequences', '?')} validation images); --checkpoint for another")
+        say(f"model: the packaged {checkpoint.parent.name} ({checkpoint}), trained on "
+            f"{trained.get('dataset', '?')} ({trained.get('train_sequences', '?')} training and "
+            f"{trained.get('val_sequences', '?')} validation images); --checkpoint for another")
     weights = resolve_checkpoint(checkpoint)
     run_config = weights.parent / "config.yaml"
     files = ((run_config,) if run_config.is_file() else ()) + tuple(config_files)
@@ -156,15 +182,15 @@ def predict(checkpoint: Path | None, video_file: Path | None, frames_dir: Path |
 
         encoder = Encoder(cfg.perception)
         channels, groups, enc_hash = encoder.channels, encoder.groups, encoder.hash
-    if card.get("encoder_hash") not in (None, enc_hash):
-        raise click.UsageError(f"{weights}: trained on encoder config {card['encoder_hash']}, but the features here "
-                               f"come from {enc_hash}; use the training run's perception config")
-    if channels != model.feature_channels or {k: [v.start, v.stop] for k, v in groups.items()} != card["groups"]:
-        raise click.UsageError(f"{weights}: model expects {model.feature_channels} channels {card['groups']}, "
-                               f"the features have {channels}")
+    try:
+        check_features(weights, card, model, enc_hash, channels, groups)
+    except ValueError as exc:
+        raise click.UsageError(f"{exc}; use the training run's perception config") from None
 
+    total: int | None
     if dataset_name is not None:
         from medirl.data.datasets import open_dataset
+        from medirl.model.stream import FrameSource
 
         assert root is not None
         dataset = open_dataset(dataset_name, root)
@@ -172,53 +198,68 @@ def predict(checkpoint: Path | None, video_file: Path | None, frames_dir: Path |
         if not names:
             raise click.UsageError(f"{dataset_name} at {root}: no videos{f' in split {split}' if split else ''}")
 
-        def open_sources() -> Iterator[tuple[str, float | None, int, Iterator[Any]]]:
+        def open_sources() -> Iterator[Any]:
             for name in names:
                 video = dataset.video(name)
-                yield name, getattr(video, "fps", None) or None, len(video), video.frames()
+                yield FrameSource(name, getattr(video, "fps", None) or None, video.frames(), len(video), kind="dataset")
 
         total = sum(len(dataset.video(n)) for n in names)
-        sources_iter = open_sources()
+        sources_iter: Iterator[Any] = open_sources()
+    elif live:
+        one = _live_source(video_spec, size, stream_fps)  # type: ignore[arg-type]
+        total, sources_iter = None, iter([one])
     else:
-        one = _file_frames(video_file) if video_file is not None else _folder_frames(frames_dir)  # type: ignore[arg-type]
-        total = one[2]
-        sources_iter = iter([one])
+        one = _file_source(Path(video_spec)) if video_spec is not None else _folder_source(frames_dir)  # type: ignore[arg-type]
+        total, sources_iter = one.total, iter([one])
+
+    def featurise(chunk: list[Any]) -> Any:
+        if cache is not None:
+            return cache.read(chunk[0].video, [f.index for f in chunk])
+        return encoder.encode_frames(chunk)
 
     predictor = make_predictor(model, cfg.predict)
-    batch = cfg.perception.batch_size
-    videos = 0
-    tic = time.perf_counter()
-    with PredictionWriter(out, cfg.predict) as writer, tqdm(total=total, desc="predict", unit="frame") as bar:
-        for name, fps, _, frames in sources_iter:
-            pairs = _encoded(frames, name, encoder, cache, batch)
-            first = next(pairs, None)
-            if first is None:
-                log.warning("%s: no frames", name)
-                continue
-            size = first[0].image.shape[:2]
-            pending: collections.deque[Any] = collections.deque()
+    startup = time.perf_counter() - tic
+    from tqdm import tqdm
 
-            def stacks(first: Any = first, pairs: Iterator[Any] = pairs,
-                       pending: collections.deque[Any] = pending, size: tuple[int, int] = size) -> Iterator[Any]:
-                for frame, stack in itertools.chain([first], pairs):
-                    if frame.image.shape[:2] != size:
-                        raise ValueError(f"video {frame.video!r} frame {frame.index}: size {frame.image.shape[:2]} "
-                                         f"differs from the first frame's {size}")
-                    pending.append(frame)
-                    yield stack
+    with PredictionWriter(out, cfg.predict) as writer, \
+            tqdm(total=total, desc="predict", unit="frame", disable=live or None) as bar:
+        if live:
+            click.echo("video,frame,k,x,y,latency_ms")
 
-            for pred in predictor.predict_video(stacks(), size, start_px):
-                frame = pending.popleft()
-                pred.frame = frame.index
-                writer.write(name, pred, frame.image, fps)
-                bar.update(1)
-            writer.close_video()
-            videos += 1
+        def on_frame(video: str, pred: Any, latency: float) -> None:
+            bar.update(1)
+            if live:
+                for k, x, y in pred.fixations:
+                    click.echo(f"{video},{pred.frame},{k},{x:.2f},{y:.2f},{latency * 1e3:.1f}")
+
+        try:
+            stats = predict_sources(sources_iter, featurise, predictor, writer, batch=cfg.perception.batch_size,
+                                    start_px=start_px, reset=encoder.reset if encoder is not None else None,
+                                    on_frame=on_frame)
+        except KeyboardInterrupt:
+            if not live:
+                raise
+            say("stopped (Ctrl-C)")
+            stats = None
     wall = time.perf_counter() - tic
-    summary = {"checkpoint": str(weights), "videos": videos, "frames": predictor.frames,
-               "seconds": round(wall, 3), "fps": round(predictor.frames / wall, 3) if wall > 0 else None,
-               "model_fps": round(predictor.fps, 3), "encoder_hash": enc_hash, "cache": str(cache_dir) if cache_dir else None,
+    loop = wall - startup
+    frames = predictor.frames
+    stages = dict(stats.stage_s) if stats is not None else {}
+    if encoder is not None:
+        stages.update({f"encoder: {k}": v for k, v in encoder.timings.items()})
+    summary = {"checkpoint": str(weights), "videos": len(stats.frame_sizes) if stats else None, "frames": frames,
+               "dropped_frames": stats.dropped if stats else None,
+               "seconds": round(loop, 3), "startup_seconds": round(startup, 3), "command_seconds": round(wall, 3),
+               "fps": round(frames / loop, 3) if loop > 0 else None,
+               "command_fps": round(frames / wall, 3) if wall > 0 else None,
+               "model_fps": round(predictor.fps, 3), "latency_ms": stats.latency_ms() if stats else None,
+               "maps": {v: {"frame_size": stats.frame_sizes[v], "map_size": stats.map_shapes[v],
+                            "scale": round(stats.frame_sizes[v][1] / stats.map_shapes[v][1], 6)}
+                        for v in stats.map_shapes} if stats else {},
+               "stage_seconds": {k: round(v, 3) for k, v in stages.items()},
+               "encoder_hash": enc_hash, "cache": str(cache_dir) if cache_dir else None,
                "predict": cfg.predict.model_dump(mode="json")}
     (out / "predict.json").write_text(json.dumps(summary, indent=2) + "\n")
-    click.echo(f"predicted {predictor.frames} frames of {videos} video(s) in {wall:.1f} s "
-               f"({summary['fps']} frames/s end to end, model head {predictor.fps:.1f} frames/s) into {out}")
+    dropped = f", {stats.dropped} live frames skipped" if stats and stats.dropped else ""
+    say(f"predicted {frames} frames of {summary['videos']} video(s) in {loop:.1f} s "
+        f"({summary['fps']} frames/s end to end, model head {predictor.fps:.1f} frames/s{dropped}) into {out}")

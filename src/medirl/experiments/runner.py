@@ -486,7 +486,7 @@ class BenchmarkRunner:
             video_frame_size,
         )
         from medirl.model.checkpoint import load_checkpoint
-        from medirl.model.predict import PredictionWriter
+        from medirl.model.predict import PredictionWriter, check_features
 
         cfg = self.config
         published = self.published_values()  # a bad file fails before any training
@@ -542,9 +542,10 @@ class BenchmarkRunner:
                     cache = self._encode(rd, [v for v in split.videos if split.selected.get(v)], vcfg)
                 for train_key, ckpt in wanted.items():
                     model, card = load_checkpoint(ckpt)
-                    if card.get("encoder_hash") not in (None, cache.hash):
-                        raise ValueError(f"{ckpt}: trained on encoder {card['encoder_hash']}, test features are "
-                                         f"{cache.hash}; the benchmark's perception config must match training")
+                    try:
+                        check_features(ckpt, card, model, cache.hash, cache.channels, cache.groups)
+                    except ValueError as exc:
+                        raise ValueError(f"{exc}; the benchmark's perception config must match training") from None
                     writer = None
                     in_domain = train_key == self._in_domain(checkpoints, spec.key)[0]
                     if cfg.write_predictions and in_domain:

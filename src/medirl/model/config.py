@@ -98,6 +98,15 @@ class PredictConfig(StrictModel):
     threads: int = Field(
         1, ge=0, description="torch intra-op threads while the head runs (restored after each frame); 0 = unchanged"
     )
+    map_size: Literal["auto", "frame", "work"] = Field(
+        "auto", description="pixel size of the written maps: frame (the frame's own), work (longest side 320, the "
+        "smoothing resolution; predict.json gives the scale), auto = work for videos and live input, frame for "
+        "datasets, frame folders and images (medirl.model.predict.map_shape)"
+    )
+    overlay_width: int = Field(640, ge=0, description="width of the overlay video in pixels (its height keeps the "
+                               "frame's aspect); 0 = the frame's own size")
+    live_drop_frames: bool = Field(True, description="live input (camera, device, stdin): when the model falls behind, "
+                                   "skip to the newest frame and count the skipped ones (False: read every frame)")
     write_png: bool = Field(True, description="also write each map as an 8-bit PNG")
     write_video: bool = Field(True, description="write DIR/<video>_overlay.mp4 with heat map and scanpath")
     overlay_fps: float = Field(10.0, gt=0.0, description="frame rate of the overlay video when the source has none")

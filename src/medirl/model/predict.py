@@ -51,7 +51,7 @@ class FramePrediction:
     cells: list[tuple[int, int]]  # (row, col) of each fixation
     start: tuple[int, int]  # (row, col) the eye started from on this frame
     grid_map: np.ndarray  # [n, m] float32, sum 1
-    attention: np.ndarray  # [h, w] float32, sum 1, frame pixels
+    attention: np.ndarray  # [h, w] float32, sum 1, at the map size (the frame's unless predict_video got map_size)
 
 
 class InhibitionOfReturn:
@@ -138,6 +138,22 @@ def frame_map(grid_map: np.ndarray | torch.Tensor, frame_size: tuple[int, int], 
     return (out / np.float32(total)).astype(np.float32)
 
 
+def map_shape(frame_size: tuple[int, int], map_size: str) -> tuple[int, int]:
+    """``(h, w)`` of the written maps of a ``frame_size`` video (``predict.map_size``).
+
+    ``frame``: the frame's own size. ``work``: the resolution :func:`frame_map` smooths at
+    (longest side at most :data:`WORK_MAX_SIDE`), whose map differs from the frame-size map
+    only by the final bilinear resize, at a fraction of the pixels to write.
+    """
+    h, w = frame_size
+    if map_size == "frame":
+        return h, w
+    if map_size != "work":
+        raise ValueError(f"predict.map_size must be 'frame' or 'work' here, got {map_size!r}")
+    scale = min(1.0, WORK_MAX_SIDE / max(h, w))
+    return max(1, round(h * scale)), max(1, round(w * scale))
+
+
 def _batched(stack: FeatureStack) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     H, L = stack.H, stack.L
     if H.dim() == 3:
@@ -198,10 +214,13 @@ class Predictor:
         stacks: Iterable[FeatureStack],
         frame_size: tuple[int, int],
         start_px: tuple[float, float] | None = None,
+        map_size: tuple[int, int] | None = None,
     ) -> Iterator[FramePrediction]:
         """Per-frame predictions of a video whose frames are ``frame_size = (h, w)`` pixels.
 
         ``stacks`` yields one unbatched (or ``B = 1``) feature stack per frame, in order.
+        ``map_size`` is the ``(h, w)`` of the attention maps (None: the frame's); a smaller
+        map is the frame's map at a coarser pixel grid (:func:`map_shape`), fixations stay in frame pixels.
         """
         cfg = self.config
         gen = torch.Generator().manual_seed(cfg.seed)
@@ -237,7 +256,8 @@ class Predictor:
             finally:
                 torch.set_num_threads(outer_threads)
             grid_map = (acc / acc.sum()).to(torch.float32).view(g).numpy()
-            attention = frame_map(grid_map, frame_size, sigma)
+            out_size = map_size or frame_size
+            attention = frame_map(grid_map, out_size, sigma * out_size[1] / frame_size[1])
             fixations = [(k, *point_of_cell(c, frame_size, g)) for k, c in enumerate(cells)]
             last = cells[-1]
             self.seconds += time.perf_counter() - tic
@@ -261,6 +281,21 @@ class ReadoutPredictor(Predictor):
             p = torch.exp(self.model(H, task, speed)).reshape(-1).cpu().to(torch.float64)
         peak = int(torch.argmax(p))
         return [(peak // g[1], peak % g[1])], p
+
+
+def check_features(weights: str | Path, card: dict[str, Any], model: Any, encoder_hash: str,
+                   channels: int, groups: dict[str, slice]) -> None:
+    """Raise ValueError unless features from encoder ``encoder_hash`` with ``channels`` and ``groups`` fit the model.
+
+    ``card`` is the checkpoint's (:func:`~medirl.model.checkpoint.read_card`); a card without
+    an encoder hash accepts any encoder with the right channel layout.
+    """
+    if card.get("encoder_hash") not in (None, encoder_hash):
+        raise ValueError(f"{weights}: trained on encoder config {card['encoder_hash']}, but the features here "
+                         f"come from {encoder_hash}")
+    if channels != model.feature_channels or {k: [v.start, v.stop] for k, v in groups.items()} != card["groups"]:
+        raise ValueError(f"{weights}: model expects {model.feature_channels} channels {card['groups']}, "
+                         f"the features have {channels}")
 
 
 def make_predictor(model: torch.nn.Module, config: PredictConfig | None = None) -> Predictor:
@@ -301,6 +336,22 @@ def overlay(image_rgb: np.ndarray, attention: np.ndarray, fixations: list[tuple[
         cv2.putText(out, str(k), (p[0] + radius, p[1] - radius), cv2.FONT_HERSHEY_SIMPLEX,
                     max(0.3, radius / 12), (255, 255, 255), 1, cv2.LINE_AA)
     return out
+
+
+def overlay_inputs(image_rgb: np.ndarray, pred: FramePrediction,
+                   width: int) -> tuple[np.ndarray, np.ndarray, list[tuple[int, float, float]]]:
+    """The frame, map and fixations of :func:`overlay` at ``width`` pixels wide (0: the frame's size)."""
+    import cv2
+
+    h, w = image_rgb.shape[:2]
+    ow = width or w
+    oh = max(1, round(h * ow / w))
+    image = image_rgb if (oh, ow) == (h, w) else cv2.resize(image_rgb, (ow, oh), interpolation=cv2.INTER_AREA)
+    att = pred.attention
+    if att.shape != (oh, ow):
+        att = cv2.resize(att, (ow, oh), interpolation=cv2.INTER_LINEAR)
+    fixations = [(k, x * ow / w, y * oh / h) for k, x, y in pred.fixations]
+    return image, att, fixations
 
 
 class PredictionWriter:
@@ -347,7 +398,7 @@ class PredictionWriter:
                 log.warning("%s: no frame pixels, overlay video skipped for those frames", video)
                 self._warned_no_image = True
             return
-        frame = overlay(image, pred.attention, pred.fixations)
+        frame = overlay(*overlay_inputs(image, pred, self.config.overlay_width))
         # The MPEG-4 encoder needs even sizes: pad odd frames with one black row/column.
         frame = cv2.copyMakeBorder(frame, 0, frame.shape[0] % 2, 0, frame.shape[1] % 2, cv2.BORDER_CONSTANT, value=0)
         if self._writer is None:
