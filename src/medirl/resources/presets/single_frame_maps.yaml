@@ -26,10 +26,15 @@ model:
   prior_map: true
   # wider first layers of the reward net (the paper's 52, 34, 20, 20 underfit these maps)
   conv_channels: [128, 64, 64, 32]
+irl:
+  # three decisions: the map is the stays of short rollouts from every cell, sharp where the reward
+  # is high (a 30-step rollout drifts its mass toward the centre: CC 0.853 against 0.873 at 3)
+  horizon: 3
 predict:
   fixations_per_frame: 1
-  # the ground truth's smoothing, 0.03 of a 1024-pixel-wide photograph
-  sigma_px: 30.0
+  # the bilinear upsampling of the 12x15 grid already smooths by about a cell; 12 px more on a 1024-px
+  # photograph (the ground truth's own sigma is 30) scored better than 30 on every metric
+  sigma_px: 12.0
 train:
   epochs: 12
   sampling: all
