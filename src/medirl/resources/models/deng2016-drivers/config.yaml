@@ -143,10 +143,11 @@ perception:
   pretrained: true
   blur_factor: 0.0
   batch_size: 8
+  runtime: auto
   device: cpu
   cache_dtype: float16
 irl:
-  horizon: 30
+  horizon: 3
   discount: 0.98
   demo:
     rows: 10
@@ -189,8 +190,11 @@ predict:
   ior_factor: 0.0
   ior_window: 3
   ior_recovery: 0.5
-  sigma_px: 30.0
+  sigma_px: 12.0
   threads: 1
+  map_size: auto
+  overlay_width: 640
+  live_drop_frames: true
   write_png: true
   write_video: true
   overlay_fps: 10.0
