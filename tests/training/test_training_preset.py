@@ -67,7 +67,8 @@ def test_train_uses_the_preset_and_records_its_data(deng_root: Path, tmp_path: P
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "predict.json").read_text())
     assert summary["frames"] == 10
-    assert summary["predict"]["fixations_per_frame"] == 1 and summary["predict"]["sigma_px"] == 30.0
+    assert {k: summary["predict"][k] for k in preset["predict"]} == preset["predict"]  # the run's, i.e. the preset's
+    assert summary["predict"]["fixations_per_frame"] == 1
     m = np.load(out / "maps" / "3" / "0.npy")
     assert m.shape == (768, 1024) and m.sum() == pytest.approx(1.0, abs=1e-4)
     # --no-preset trains the paper's defaults
