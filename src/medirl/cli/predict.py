@@ -212,10 +212,10 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
         one = _file_source(Path(video_spec)) if video_spec is not None else _folder_source(frames_dir)  # type: ignore[arg-type]
         total, sources_iter = one.total, iter([one])
 
-    def featurise(chunk: list[Any]) -> Any:
+    def featurise(chunk: list[Any], small: list[Any]) -> Any:
         if cache is not None:
             return cache.read(chunk[0].video, [f.index for f in chunk])
-        return encoder.encode_frames(chunk)
+        return encoder.encode_frames(chunk, small=small)
 
     predictor = make_predictor(model, cfg.predict)
     startup = time.perf_counter() - tic
@@ -235,7 +235,9 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
         try:
             stats = predict_sources(sources_iter, featurise, predictor, writer, batch=cfg.perception.batch_size,
                                     start_px=start_px, reset=encoder.reset if encoder is not None else None,
-                                    on_frame=on_frame)
+                                    on_frame=on_frame,
+                                    # the resize to the model's input runs in the reader thread
+                                    prepare=(lambda f: encoder.resize(f.image)) if encoder is not None else None)
         except KeyboardInterrupt:
             if not live:
                 raise

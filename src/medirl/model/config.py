@@ -37,6 +37,8 @@ class ModelConfig(StrictModel):
         "their std (computed by the trainer, stored in the checkpoint); 'none' = raw features (docs/method.md, Model)",
     )
     use_speed: bool = Field(True, description="feed the ego speed through a fully connected layer")
+    use_task: bool = Field(True, description="join the driving task's one-hot maps to every conv layer's input (a "
+                           "per-task bias of each layer); false removes the task input (the paper's ablation rows 1-7)")
     speed_features: int = Field(4, ge=1, description="output units of the speed layer, concatenated to the state as maps")
     speed_scale_kmh: float = Field(100.0, gt=0.0, description="speed is divided by this before the speed layer")
     coord_maps: bool = Field(
@@ -81,7 +83,9 @@ class ModelConfig(StrictModel):
 class PredictConfig(StrictModel):
     """Scanpath and attention-map prediction (``medirl predict``)."""
 
-    fixations_per_frame: int = Field(3, ge=1, description="fixations K generated per frame")
+    fixations_per_frame: int = Field(
+        1, ge=1, description="fixations K generated per frame (1: the human rate at >= 15 frames/s, and the better "
+        "map, docs/results.md; the head's cost grows with K)")
     mode: Literal["greedy", "sample"] = Field("greedy", description="next fixation: argmax or a draw from the stays distribution")
     seed: int = Field(0, description="seed of the sampling generator (mode=sample)")
     start: Literal["centre", "previous"] = Field(

@@ -68,14 +68,17 @@ class FrameReader:
 
     ``drop=False``: at most ``capacity`` frames wait; the reader blocks when the buffer is full.
     ``drop=True`` (live input): one slot; a new frame replaces a waiting one, which is counted in
-    :attr:`dropped`, so the consumer always gets the newest frame.
+    :attr:`dropped`, so the consumer always gets the newest frame. ``prepare(frame)`` runs in the
+    reader thread too (e.g. the resize to the model's input); its result comes with the frame.
     """
 
-    def __init__(self, frames: Iterator[Frame], capacity: int = 16, drop: bool = False) -> None:
+    def __init__(self, frames: Iterator[Frame], capacity: int = 16, drop: bool = False,
+                 prepare: Callable[[Frame], Any] | None = None) -> None:
         self._frames = frames
+        self._prepare = prepare
         self._capacity = 1 if drop else max(1, capacity)
         self._drop = drop
-        self._buffer: collections.deque[tuple[Frame, float]] = collections.deque()
+        self._buffer: collections.deque[tuple[Frame, float, Any]] = collections.deque()
         self._cond = threading.Condition()
         self._done = False
         self._stopped = False
@@ -91,9 +94,10 @@ class FrameReader:
                 tic = time.perf_counter()
                 frame = next(self._frames, None)
                 now = time.perf_counter()
-                self.read_seconds += now - tic
                 if frame is None:
                     break
+                prepared = self._prepare(frame) if self._prepare is not None and frame.image is not None else None
+                self.read_seconds += time.perf_counter() - tic
                 with self._cond:
                     if self._drop and self._buffer:
                         self._buffer.popleft()
@@ -102,7 +106,7 @@ class FrameReader:
                         self._cond.wait()
                     if self._stopped:
                         raise _Stop
-                    self._buffer.append((frame, now))
+                    self._buffer.append((frame, now, prepared))
                     self._cond.notify_all()
         except _Stop:
             pass
@@ -113,8 +117,8 @@ class FrameReader:
                 self._done = True
                 self._cond.notify_all()
 
-    def get(self) -> tuple[Frame, float] | None:
-        """The next ``(frame, arrival perf_counter)``; None at the end. Raises the reader's error."""
+    def get(self) -> tuple[Frame, float, Any] | None:
+        """The next ``(frame, arrival perf_counter, prepared)``; None at the end. Raises the reader's error."""
         with self._cond:
             while not self._buffer and not self._done:
                 self._cond.wait()
@@ -200,7 +204,7 @@ def resolve_map_size(map_size: str, kind: str) -> str:
 
 def predict_sources(
     sources: Iterator[FrameSource],
-    featurise: Callable[[list[Frame]], FeatureStack],
+    featurise: Callable[[list[Frame], list[Any]], FeatureStack],
     predictor: Predictor,
     writer: Any,
     *,
@@ -208,11 +212,13 @@ def predict_sources(
     start_px: tuple[float, float] | None = None,
     reset: Callable[[], None] | None = None,
     on_frame: Callable[[str, FramePrediction, float], None] | None = None,
+    prepare: Callable[[Frame], Any] | None = None,
 ) -> StreamStats:
     """Predict every frame of ``sources`` into ``writer`` (a :class:`~medirl.model.predict.PredictionWriter`).
 
-    ``featurise`` turns consecutive frames into a batched feature stack (the encoder or a
-    cache); ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one
+    ``featurise(frames, prepared)`` turns consecutive frames into a batched feature stack (the
+    encoder or a cache), with what ``prepare(frame)`` made of each in the reader thread (None
+    without it); ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one
     frame at a time. ``on_frame(video, prediction, latency_s)`` runs in the main thread as
     each frame's fixations are known. The writer runs in its own thread.
     """
@@ -222,7 +228,7 @@ def predict_sources(
     try:
         for source in sources:
             _predict_source(source, featurise, predictor, background, stats, batch, start_px, reset, on_frame,
-                            resolve_map_size(cfg.map_size, source.kind))
+                            resolve_map_size(cfg.map_size, source.kind), prepare)
     finally:
         tic = time.perf_counter()
         try:
@@ -234,12 +240,13 @@ def predict_sources(
 
 
 def _predict_source(
-    source: FrameSource, featurise: Callable[[list[Frame]], FeatureStack], predictor: Predictor,
+    source: FrameSource, featurise: Callable[[list[Frame], list[Any]], FeatureStack], predictor: Predictor,
     writer: BackgroundWriter, stats: StreamStats, batch: int, start_px: tuple[float, float] | None,
     reset: Callable[[], None] | None, on_frame: Callable[[str, FramePrediction, float], None] | None,
-    map_size: str,
+    map_size: str, prepare: Callable[[Frame], Any] | None,
 ) -> None:
-    reader = FrameReader(source.frames, capacity=2 * batch, drop=source.live and predictor.config.live_drop_frames)
+    reader = FrameReader(source.frames, capacity=2 * batch, drop=source.live and predictor.config.live_drop_frames,
+                         prepare=prepare)
     per_batch = 1 if source.live else batch
     try:
         first = reader.get()
@@ -248,12 +255,12 @@ def _predict_source(
         size = _frame_size(source.name, first[0])
         if reset is not None:
             reset()
-        pending: collections.deque[tuple[Frame, float]] = collections.deque()
+        pending: collections.deque[tuple[Frame, float, Any]] = collections.deque()
 
         def stacks() -> Iterator[FeatureStack]:
-            carry: tuple[Frame, float] | None = first
+            carry: tuple[Frame, float, Any] | None = first
             while True:
-                chunk: list[tuple[Frame, float]] = []
+                chunk: list[tuple[Frame, float, Any]] = []
                 if carry is not None:
                     chunk.append(carry)
                     carry = None
@@ -266,12 +273,12 @@ def _predict_source(
                     chunk.append(item)
                 if not chunk:
                     return
-                for frame, _ in chunk:
+                for frame, _, _ in chunk:
                     if (got := _frame_size(source.name, frame)) != size:
                         raise ValueError(f"video {source.name!r} frame {frame.index}: size {got} "
                                          f"differs from the first frame's {size}")
                 tic = time.perf_counter()
-                stack = featurise([f for f, _ in chunk])
+                stack = featurise([f for f, _, _ in chunk], [p for _, _, p in chunk])
                 stats.stage_s["features (encoder or cache)"] += time.perf_counter() - tic
                 for i, item in enumerate(chunk):
                     pending.append(item)
@@ -284,7 +291,7 @@ def _predict_source(
         stats.frame_sizes[source.name] = list(size)
         head_before = predictor.seconds
         for pred in predictor.predict_video(stacks(), size, start_px, out_size):
-            frame, arrived = pending.popleft()
+            frame, arrived, _ = pending.popleft()
             pred.frame = frame.index
             latency = time.perf_counter() - arrived
             stats.latency_s.append(latency)

@@ -159,8 +159,12 @@ class Encoder:
 
     @torch.inference_mode()
     def encode_images(self, images: Sequence[np.ndarray], tasks: Sequence[str | None] | None = None,
-                      speeds: Sequence[float | None] | None = None, keep_extras: bool = False) -> FeatureStack:
-        """Encode consecutive RGB frames ``[H, W, 3]`` uint8 of the current video: a ``[B, ...]`` stack."""
+                      speeds: Sequence[float | None] | None = None, keep_extras: bool = False,
+                      small: Sequence[np.ndarray] | None = None) -> FeatureStack:
+        """Encode consecutive RGB frames ``[H, W, 3]`` uint8 of the current video: a ``[B, ...]`` stack.
+
+        ``small``: the frames already at the model size (:meth:`resize`, e.g. in a reader thread).
+        """
         cfg = self.config
         bsz = len(images)
         if bsz == 0:
@@ -170,7 +174,11 @@ class Encoder:
                 raise ValueError(f"encode_images: frame {i} must be [H, W, 3] uint8 RGB, got "
                                  f"{None if img is None else (img.shape, img.dtype)}")
         t0 = time.perf_counter()
-        small = [self.resize(img) for img in images]
+        if small is None:
+            small = [self.resize(img) for img in images]
+        elif len(small) != bsz or any(x.shape != self.shape + (3,) for x in small):
+            raise ValueError(f"encode_images: small must be {bsz} frames of {self.shape[0]}x{self.shape[1]}x3")
+        small = list(small)
         blurred = [gaussian_blur(img, self.sigma_px) for img in small]
         t0 = self._tick("resize + blur", t0)
         keyframes = [self.tracker.is_keyframe(self.tracker.frames_seen + i) for i in range(bsz)]
@@ -250,13 +258,14 @@ class Encoder:
             extras={"frames": extras} if keep_extras else {},
         )
 
-    def encode_frames(self, frames: Sequence[Frame], keep_extras: bool = False) -> FeatureStack:
+    def encode_frames(self, frames: Sequence[Frame], keep_extras: bool = False,
+                      small: Sequence[np.ndarray] | None = None) -> FeatureStack:
         """Encode consecutive :class:`Frame` s of the current video (task and speed from their metadata)."""
         for f in frames:
             if f.image is None:
                 raise ValueError(f"video {f.video!r} frame {f.index}: no pixels (loaded with load_image=False?)")
         return self.encode_images([f.image for f in frames], [f.meta.task for f in frames],  # type: ignore[misc]
-                                  [f.meta.speed_kmh for f in frames], keep_extras=keep_extras)
+                                  [f.meta.speed_kmh for f in frames], keep_extras=keep_extras, small=small)
 
     def encode_video(self, video: Video, batch_size: int | None = None,
                      keep_extras: bool = False) -> Iterator[tuple[list[int], FeatureStack]]:

@@ -66,7 +66,7 @@ def capture_frames(device: int | str) -> tuple[Iterator[Frame], float | None]:
                 ok, bgr = cap.read()
                 if not ok or bgr is None:
                     return
-                rgb = np.ascontiguousarray(bgr[:, :, ::-1]) if bgr.ndim == 3 else np.repeat(bgr[:, :, None], 3, axis=2)
+                rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB if bgr.ndim == 3 else cv2.COLOR_GRAY2RGB)
                 yield Frame(name, index, time.perf_counter() - start, rgb, [])
                 index += 1
         finally:
