@@ -13,6 +13,7 @@ from experiments_helpers import write_tiny_config
 
 from medirl.cli.main import cli
 from medirl.experiments.ablation import (
+    GROUPS,
     VARIANTS,
     ablation_config,
     pooled_table,
@@ -30,26 +31,41 @@ def test_variants_mask_the_named_groups(tmp_path: Path) -> None:
     assert [m.name for m in cfg.models] == [v.name for v in VARIANTS]
     assert cfg.metrics == ["CC", "KLD", "F_beta"] and cfg.group_by == ["task"]
     got = {m.name: variant_config(cfg.medirl, m).model for m in cfg.models}
-    assert got["global_X"].disabled_groups == ["Y", "Z", "G", "M", "U", "D", "S"] and not got["global_X"].use_speed
-    assert got["target_XYZ"].disabled_groups == ["G", "M", "U", "D", "S"]
-    assert got["lead_lane_XYZDMG"].disabled_groups == ["U", "S"]
-    assert got["all_no_speed"].disabled_groups == [] and not got["all_no_speed"].use_speed
-    assert got["full"].disabled_groups == [] and got["full"].use_speed
-    assert got["full_no_U"].disabled_groups == ["U"] and got["full_no_U"].use_speed
-    # each row adds groups to the one before (the paper's cumulative rows)
-    for a, b in zip(VARIANTS[:7], VARIANTS[1:7], strict=False):
-        assert a.enabled < b.enabled
+    # the paper's 11 rows (X in each), then our brake-light check
+    assert [m.name[:5] for m in cfg.models[:11]] == [f"row{k:02d}" for k in range(1, 12)]
+    inputs = {name: (sorted(set(GROUPS) - set(m.disabled_groups)), m.use_task, m.use_speed) for name, m in got.items()}
+    assert inputs["row01_global_image"] == (["X"], False, False)
+    assert inputs["row02_non_target"] == (["X", "Y"], False, False)
+    assert inputs["row03_target_non_target"] == (["X", "Y", "Z"], False, False)
+    assert inputs["row04_distance"] == (["D", "X", "Y", "Z"], False, False)
+    assert inputs["row05_lead_lane"] == (["G", "M", "U", "X"], False, False)
+    assert inputs["row06_lane_lead"] == (["G", "M", "U", "X", "Y", "Z"], False, False)
+    assert inputs["row07_distance"] == (["D", "G", "M", "U", "X", "Y", "Z"], False, False)
+    assert inputs["row08_lane_task"] == (["D", "G", "S", "X", "Y", "Z"], True, False)
+    assert inputs["row09_lead_task"] == (["D", "M", "S", "U", "X", "Y", "Z"], True, False)
+    assert inputs["row10_no_speed"] == (sorted(GROUPS), True, False)
+    assert inputs["row11_full"] == (sorted(GROUPS), True, True)
+    assert inputs["check_no_brake_lights"] == (sorted(set(GROUPS) - {"U"}), True, True)
+    # the paper's own composition: 4 = 3 + distance, 6 = 3 + lane + lead, 7 = 6 + distance, 11 = 10 + speed
+    row = {v.name[:5]: v for v in VARIANTS}
+    assert row["row04"].enabled == row["row03"].enabled | {"D"} and row["row07"].enabled == row["row06"].enabled | {"D"}
+    assert row["row06"].enabled == row["row03"].enabled | row["row05"].enabled
+    assert row["row11"].enabled == row["row10"].enabled and row["row11"].use_speed and not row["row10"].use_speed
+    # the names before the paper's rows still work
+    assert [v.name for v in variants(["full_no_U", "full"])] == ["row11_full", "check_no_brake_lights"]
     with pytest.raises(ValueError, match="unknown ablation variant"):
         variants(["nope"])
 
 
 def test_seeds_train_each_variant_per_seed(tmp_path: Path) -> None:
     base = load_benchmark_config([write_tiny_config(tmp_path)], ["medirl.train.seed=5"])
-    cfg = ablation_config(base, ["full", "full_no_U"], seeds=2)
-    assert [m.name for m in cfg.models] == ["full@seed5", "full@seed6", "full_no_U@seed5", "full_no_U@seed6"]
+    cfg = ablation_config(base, ["row11_full", "check_no_brake_lights"], seeds=2)
+    assert [m.name for m in cfg.models] == ["row11_full@seed5", "row11_full@seed6", "check_no_brake_lights@seed5",
+                                            "check_no_brake_lights@seed6"]
     got = {m.name: variant_config(cfg.medirl, m) for m in cfg.models}
-    assert got["full_no_U@seed6"].train.seed == 6 and got["full_no_U@seed6"].model.disabled_groups == ["U"]
-    assert [variant_of(m.name) for m in cfg.models] == ["full", "full", "full_no_U", "full_no_U"]
+    check = got["check_no_brake_lights@seed6"]
+    assert check.train.seed == 6 and check.model.disabled_groups == ["U"] and check.model.use_task
+    assert [variant_of(m.name) for m in cfg.models] == ["row11_full"] * 2 + ["check_no_brake_lights"] * 2
     with pytest.raises(ValueError, match="seeds must be >= 1"):
         ablation_config(base, seeds=0)
 
@@ -81,7 +97,7 @@ def test_ablate_dry_run(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     plan = json.loads((tmp_path / "out" / "plan.json").read_text())
     trains = [s for s in plan["steps"] if s["kind"] == "train"]
-    assert [s["target"] for s in trains] == ["full on synthetic", "full_no_U on synthetic"]
+    assert [s["target"] for s in trains] == ["row11_full on synthetic", "check_no_brake_lights on synthetic"]
     assert "['U']" in trains[1]["detail"]
 
 
@@ -95,9 +111,9 @@ def test_ablate_with_seeds_end_to_end(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     plan = json.loads((out / "plan.json").read_text())
     trains = sorted(s["target"] for s in plan["steps"] if s["kind"] == "train")
-    assert trains == [f"{v}@seed{k} on synthetic" for v in ("full", "full_no_U") for k in (0, 1)]
+    assert trains == [f"{v}@seed{k} on synthetic" for v in ("check_no_brake_lights", "row11_full") for k in (0, 1)]
     table = ResultTable.from_json(json.loads((out / "tables" / "ablation.json").read_text()))
-    assert table.rows == ["full", "full_no_U"] and table.metrics == ["CC", "KLD", "F_beta"]
+    assert table.rows == ["row11_full", "check_no_brake_lights"] and table.metrics == ["CC", "KLD", "F_beta"]
     assert "2 training seeds pooled" in table.title
     for suffix in ("csv", "md", "tex"):
         assert (out / "tables" / f"ablation.{suffix}").is_file()
@@ -108,7 +124,7 @@ def test_ablate_with_seeds_end_to_end(tmp_path: Path) -> None:
         for metric in table.metrics:
             assert table.value(v, "overall", metric) == pytest.approx(mine[metric].mean(), rel=1e-9)
     # the two seeds are different trainings
-    a, b = (frames[frames.model == f"full@seed{k}"].CC.to_numpy() for k in (0, 1))
+    a, b = (frames[frames.model == f"row11_full@seed{k}"].CC.to_numpy() for k in (0, 1))
     assert not np.allclose(a, b)
     index = json.loads((out / "benchmark.json").read_text())
     assert index["extra_tables"]["ablation"].endswith("ablation.json")

@@ -48,7 +48,8 @@ def test_invalid_values_are_errors(tmp_path: Path) -> None:
 
 def test_every_shipped_config_validates() -> None:
     names = sorted(p.stem for p in CONFIGS.glob("*.yaml"))
-    assert names == ["bdda", "dada2000", "deng2016", "dreyeve", "eyecar", "synthetic", "synthetic_brake_check", "synthetic_braking"]
+    assert names == ["bdda", "dada2000", "deng2016", "dreyeve", "eyecar", "eyecar_leave_one_out", "paper_ablation",
+                     "paper_table2", "paper_table3", "synthetic", "synthetic_brake_check", "synthetic_braking"]
     for path in [*CONFIGS.glob("*.yaml"), REPO / "configs" / "demo.yaml"]:
         cfg = load_benchmark_config([path])
         assert cfg.test and cfg.models

@@ -1,25 +1,34 @@
-"""``medirl ablate``: the paper's Table 4, MEDIRL retrained with feature groups masked.
+"""``medirl ablate``: the paper's supplementary ablation table, MEDIRL retrained with inputs masked.
 
 Each variant is MEDIRL with ``model.disabled_groups`` (channels zeroed at the reward net
-input, :func:`medirl.perception.features.group_mask`) and ``model.use_speed``. Our mapping
-of the paper's rows to the encoder's groups (``X`` scene, ``Y`` instance / non-target
-objects, ``Z`` depth-amplified instance / target objects, ``G`` ego lane, ``M`` lead
-vehicle, ``U`` brake lights, ``D`` nearness, ``S`` traffic signal), cumulative as in the
-paper, plus the one-group-removed check of the brake lights:
+input, :func:`medirl.perception.features.group_mask`), ``model.use_task`` (the driving task's
+one-hot maps) and ``model.use_speed``. The paper masks maps by setting them to zero; its 11
+rows map to the encoder's groups as below (docs/method.md, "Ablation", says why). ``X``, the
+scene backbone's features ("global image"), is in every row: row 11, the full model, is row 10
+plus speed, and row 10 does not name it, so the paper's rows 2-10 keep it.
 
-==================  =========================  ==========================================
-variant             enabled groups             paper row
-==================  =========================  ==========================================
-global_X            X                          global image only
-nontarget_XY        X Y                        non-target
-target_XYZ          X Y Z                      target + non-target
-distance_XYZD       X Y Z D                    + distance
-lead_lane_XYZDMG    X Y Z D M G                lead vehicle + lane
-brake_XYZDMGU       X Y Z D M G U              + brake lights
-all_no_speed        X Y Z D M G U S            + traffic signal (full model without speed)
-full                every group, with speed    full model with speed
-full_no_U           every group but U, speed   (ours) full model without brake lights
-==================  =========================  ==========================================
+=========================  ===========================  ================================================
+variant                    input                        paper row
+=========================  ===========================  ================================================
+row01_global_image         X                            1 global image
+row02_non_target           X Y                          2 non target
+row03_target_non_target    X Y Z                        3 target + non target
+row04_distance             X Y Z D                      4 = 3 + distance
+row05_lead_lane            X M U G                      5 lead vehicle + lane
+row06_lane_lead            X Y Z G M U                  6 = 3 + lane + lead vehicle
+row07_distance             X Y Z G M U D                7 = 6 + distance
+row08_lane_task            X Y Z D G S, task            8 target + non target + distance + lane + driving task
+row09_lead_task            X Y Z D M U S, task          9 target + non target + distance + lead vehicle + task
+row10_no_speed             X Y Z D G M U S, task        10 target + non target + distance + lane + lead + task
+row11_full                 every group, task, speed     11 = 10 + speed (full MEDIRL)
+check_no_brake_lights      row 11 without U             (ours) the brake-light check
+=========================  ===========================  ================================================
+
+Groups: ``Y`` instance features of every detection (non target), ``Z`` the same amplified by
+nearness (target), ``D`` nearness (distance), ``G`` ego lane, ``M`` lead vehicle with ``U`` its
+brake lights, ``S`` the traffic signal, which with the lane change decides the driving task
+``f_task(c, I_signal)``, so it belongs to the task. ``full`` and ``full_no_U``, the names
+before these rows, still select rows 11 and the check.
 
 A single training run is a noisy estimate: on the synthetic world two runs that differ only
 in the training seed can differ by 0.15 in CC (docs/results.md, Ablation). With ``seeds``
@@ -45,6 +54,7 @@ GROUPS: tuple[str, ...] = ("X", "Y", "Z", "G", "M", "U", "D", "S")
 class Variant:
     name: str
     enabled: frozenset[str]
+    use_task: bool
     use_speed: bool
     paper_row: str
 
@@ -54,29 +64,36 @@ class Variant:
 
     def model_spec(self, seed: int | None = None) -> ModelSpec:
         """The benchmark row of this variant; with ``seed``, named ``<name>@seed<seed>`` and trained with it."""
-        sets = [f"model.disabled_groups=[{','.join(self.disabled)}]", f"model.use_speed={str(self.use_speed).lower()}"]
+        sets = [f"model.disabled_groups=[{','.join(self.disabled)}]", f"model.use_task={str(self.use_task).lower()}",
+                f"model.use_speed={str(self.use_speed).lower()}"]
         if seed is None:
             return ModelSpec(name=self.name, kind="medirl", set=sets)
         return ModelSpec(name=f"{self.name}{SEED_TAG}{seed}", kind="medirl", set=[*sets, f"train.seed={seed}"])
 
 
-def _v(name: str, groups: str, speed: bool, row: str) -> Variant:
-    return Variant(name, frozenset(groups), speed, row)
+def _v(name: str, groups: str, task: bool, speed: bool, row: str) -> Variant:
+    return Variant(name, frozenset(groups), task, speed, row)
 
 
 VARIANTS: tuple[Variant, ...] = (
-    _v("global_X", "X", False, "global image only"),
-    _v("nontarget_XY", "XY", False, "non-target"),
-    _v("target_XYZ", "XYZ", False, "target + non-target"),
-    _v("distance_XYZD", "XYZD", False, "+ distance"),
-    _v("lead_lane_XYZDMG", "XYZDMG", False, "lead vehicle + lane"),
-    _v("brake_XYZDMGU", "XYZDMGU", False, "+ brake lights"),
-    _v("all_no_speed", "XYZDMGUS", False, "+ traffic signal (full model without speed)"),
-    _v("full", "XYZDMGUS", True, "full model with speed"),
-    _v("full_no_U", "XYZDMGS", True, "full model without brake lights (ours)"),
+    _v("row01_global_image", "X", False, False, "1: global image"),
+    _v("row02_non_target", "XY", False, False, "2: non target"),
+    _v("row03_target_non_target", "XYZ", False, False, "3: target + non target"),
+    _v("row04_distance", "XYZD", False, False, "4: target + non target + distance"),
+    _v("row05_lead_lane", "XMUG", False, False, "5: lead vehicle + lane"),
+    _v("row06_lane_lead", "XYZGMU", False, False, "6: target + non target + lane + lead vehicle"),
+    _v("row07_distance", "XYZGMUD", False, False, "7: target + non target + distance + lane + lead vehicle"),
+    _v("row08_lane_task", "XYZDGS", True, False, "8: target + non target + distance + lane + driving task"),
+    _v("row09_lead_task", "XYZDMUS", True, False, "9: target + non target + distance + lead vehicle + driving task"),
+    _v("row10_no_speed", "XYZDGMUS", True, False,
+       "10: target + non target + distance + lane + lead vehicle + driving task"),
+    _v("row11_full", "XYZDGMUS", True, True, "11: row 10 + speed (full MEDIRL)"),
+    _v("check_no_brake_lights", "XYZDGMS", True, True, "row 11 without the brake lights (ours)"),
 )
+#: the variants' names before they followed the paper's rows
+ALIASES = {"full": "row11_full", "full_no_U": "check_no_brake_lights"}
 SEED_TAG = "@seed"
-#: Metrics of the paper's Table 4.
+#: Metrics of the paper's ablation table.
 ABLATION_METRICS: tuple[str, ...] = ("CC", "KLD", "F_beta")
 
 
@@ -85,10 +102,11 @@ def variants(names: Sequence[str] | None = None) -> list[Variant]:
     if not names:
         return list(VARIANTS)
     known = {v.name: v for v in VARIANTS}
-    unknown = [n for n in names if n not in known]
+    wanted = {ALIASES.get(n, n) for n in names}
+    unknown = [n for n in names if ALIASES.get(n, n) not in known]
     if unknown:
         raise ValueError(f"unknown ablation variant(s) {', '.join(unknown)}; known: {', '.join(known)}")
-    return [v for v in VARIANTS if v.name in set(names)]
+    return [v for v in VARIANTS if v.name in wanted]
 
 
 def ablation_config(base: BenchmarkConfig, names: Sequence[str] | None = None, seeds: int = 1) -> BenchmarkConfig:

@@ -137,6 +137,9 @@ class BenchmarkConfig(StrictModel):
     published: str | None = Field(
         None, description="CSV of published values (dataset,model,group,metric,value[,source]; "
                           "medirl.experiments.published) shown beside ours per test dataset; relative to the config's folder")
+    published_other_datasets: Literal["error", "skip"] = Field(
+        "error", description="published values of datasets this benchmark does not test: error (a likely typo), or "
+        "skip them (a file of a whole paper); skipped values are counted in the plan and in benchmark.json")
 
     @field_validator("metrics")
     @classmethod

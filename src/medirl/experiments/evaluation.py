@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from medirl.data.prepare import scale_points
-from medirl.data.types import Dataset
+from medirl.data.types import TASKS, Dataset
 from medirl.eval import metrics as M
 from medirl.eval.config import EvalConfig
 from medirl.eval.evaluate import NegativePool
@@ -44,7 +44,7 @@ log = logging.getLogger(__name__)
 #: Per-frame metric columns, in output order.
 FRAME_METRICS: tuple[str, ...] = ("CC", "KLD", "SIM", "F_beta", "NSS", "AUC_Judd", "AUC_Borji", "sAUC")
 #: Identifying columns of a per-frame row.
-ID_COLUMNS: tuple[str, ...] = ("model", "dataset", "video", "frame", "task", "weather", "time_of_day")
+ID_COLUMNS: tuple[str, ...] = ("model", "dataset", "video", "frame", "task", "task_source", "weather", "time_of_day")
 FrameSelection = Literal["important", "all"]
 Progress = Callable[[Iterable[Any]], Iterable[Any]]
 
@@ -397,11 +397,15 @@ class EvaluationRun:
 
 def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[MapSource], dataset_label: str,
                    config: EvalConfig | None = None, progress: Progress | None = None,
-                   extra_columns: dict[str, Any] | None = None) -> EvaluationRun:
+                   extra_columns: dict[str, Any] | None = None,
+                   encoded_tasks: Callable[[str], np.ndarray] | None = None) -> EvaluationRun:
     """Score every source on every selected frame of ``split``; one row per (source, frame).
 
     Columns: :data:`ID_COLUMNS`, any ``extra_columns`` (constant, e.g. the training
     dataset), then the metrics. Frames of a video are decoded once for all sources.
+    ``task`` is the dataset's label (``task_source`` ``label``); where a frame has none and
+    ``encoded_tasks(video)`` gives the encoder's per-frame task indices (the paper's
+    ``f_task(c, I_signal)``, :func:`medirl.perception.task.f_task`), that task (``f_task``).
     """
     cfg = config or EvalConfig()
     names = [s.name for s in sources]
@@ -421,6 +425,7 @@ def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[Map
         wanted = split.selected[video_name]
         wanted_set = set(wanted)
         gt_maps = np.load(maps[video_name], mmap_mode="r")
+        derived = encoded_tasks(video_name) if encoded_tasks is not None else None
         fps = float(getattr(video, "fps", 0.0) or 0.0) or None
         for s in sources:
             s.start_video(video_name, split.shape, fps)
@@ -440,8 +445,11 @@ def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[Map
                 pts = points.get(key)
                 counts = pool.counts(key, split.shape) if pts is not None and len(pool) else None
                 meta = frame.meta
+                task, source = meta.task or video.meta.task, "label"
+                if task is None:
+                    task, source = (TASKS[int(derived[frame.index])], "f_task") if derived is not None else (None, None)
                 base = {"dataset": dataset_label, "video": video_name, "frame": frame.index,
-                        "task": meta.task or video.meta.task, "weather": meta.weather or video.meta.weather,
+                        "task": task, "task_source": source, "weather": meta.weather or video.meta.weather,
                         "time_of_day": meta.time_of_day or video.meta.time_of_day, **(extra_columns or {})}
                 for s, m in outputs:
                     assert m is not None

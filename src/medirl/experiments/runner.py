@@ -132,11 +132,22 @@ class BenchmarkRunner:
         values = read_published(path)
         labels = {s.key for s in self.config.test}
         unknown = sorted(set(values["dataset"]) - labels)
-        if unknown:
+        if unknown and self.config.published_other_datasets == "error":
             line = int(values[values["dataset"] == unknown[0]]["line"].iloc[0])
             raise ValueError(f"{path}, line {line}: dataset {unknown[0]!r} is not a test dataset of this "
+                             f"benchmark ({', '.join(sorted(labels))}); published_other_datasets: skip ignores "
+                             "such values")
+        if unknown and not labels & set(values["dataset"]):
+            raise ValueError(f"{path}: none of its datasets ({', '.join(unknown)}) is a test dataset of this "
                              f"benchmark ({', '.join(sorted(labels))})")
         return values
+
+    def published_skipped(self, values: pd.DataFrame | None) -> dict[str, int]:
+        """``{dataset: number of values}`` of the published values no test dataset of this benchmark shows."""
+        if values is None:
+            return {}
+        other = values[~values["dataset"].isin({s.key for s in self.config.test})]
+        return {str(k): int(v) for k, v in other.groupby("dataset", sort=True).size().items()}
 
     def _bar(self, desc: str, unit: str = "video") -> Callable[[Iterable[Any]], Iterable[Any]]:
         from tqdm import tqdm
@@ -294,6 +305,11 @@ class BenchmarkRunner:
                 n_values = int((published["dataset"] == spec.key).sum())
                 steps.append(Step("compare", spec.key, str(self.out / "tables" / f"{spec.key}_vs_published"), "run",
                                   f"{n_values} published values of {self.config.published}"))
+        skipped = self.published_skipped(published)
+        if skipped:
+            steps.append(Step("compare", ", ".join(skipped), "", "skip",
+                              f"{sum(skipped.values())} published values of datasets not tested here "
+                              f"({', '.join(f'{k} {v}' for k, v in skipped.items())})"))
         self.steps = steps
         return steps
 
@@ -395,7 +411,8 @@ class BenchmarkRunner:
                                  "cross_validation": {**cfg.cross_validation.model_dump(mode="json"), "folds": folds,
                                                       "fold_dirs": [str(r.out) for r in results]},
                                  "runs": {f"{run}#fold{k}": path for k, r in enumerate(results)
-                                          for run, path in r.index["runs"].items()}, "tests": {}}
+                                          for run, path in r.index["runs"].items()}, "tests": {},
+                                 "published_skipped": self.published_skipped(published)}
         cross: list[pd.DataFrame] = []
         for spec in cfg.test:
             frames = pd.concat([r.frames[spec.key].assign(fold=k) for k, r in enumerate(results)], ignore_index=True)
@@ -446,6 +463,8 @@ class BenchmarkRunner:
             title = f"{cfg.name}: {spec.key} {split_text} split by {g.replace('_', ' ')} ({cfg.frames} frames)"
             table = benchmark_table(main, cfg.metrics, g, [m.name for m in cfg.models], title,
                                     cfg.medirl.eval.bootstrap_samples, cfg.medirl.eval.ci_level, cfg.medirl.eval.seed)
+            if g == "task":
+                table.notes.append(task_source_note(main))
             table.write(self.out / "tables", stem)
             tables[stem] = table
             test_info["tables"][g] = str(self.out / "tables" / f"{stem}.json")
@@ -503,7 +522,8 @@ class BenchmarkRunner:
         all_frames: dict[str, pd.DataFrame] = {}
         index: dict[str, Any] = {"benchmark": cfg.name, "description": cfg.description, "metrics": cfg.metrics,
                                  "group_by": cfg.group_by, "frames": cfg.frames,
-                                 "runs": {f"{m}@{d}": str(p) for (m, d), p in runs.items()}, "tests": {}}
+                                 "runs": {f"{m}@{d}": str(p) for (m, d), p in runs.items()}, "tests": {},
+                                 "published_skipped": self.published_skipped(published)}
         cross: list[pd.DataFrame] = []
         for spec in cfg.test:
             rd = self.resolve(spec)
@@ -562,7 +582,8 @@ class BenchmarkRunner:
             tic = time.perf_counter()
             try:
                 result = evaluate_split(ds, split, sources, spec.key, cfg.medirl.eval,
-                                        self._bar(f"evaluate {spec.key}"))
+                                        self._bar(f"evaluate {spec.key}"),
+                                        encoded_tasks=cache.frame_tasks if cache is not None else None)
             finally:
                 for w in writers:
                     w.close()
@@ -600,6 +621,21 @@ class BenchmarkRunner:
                 if arr.sum() > 0:
                     return np.asarray(arr)
         raise ValueError("mean_map baseline: the test dataset has no train split and no training run has a mean map")
+
+
+def task_source_note(frames: pd.DataFrame) -> str:
+    """Where the frames' driving tasks came from: the dataset's labels, the encoder's f_task, or nowhere."""
+    per_frame = frames.drop_duplicates(["video", "frame"])
+    counts = per_frame["task_source"].fillna("none").value_counts()
+    parts = []
+    if counts.get("label"):
+        parts.append(f"the dataset's label for {counts['label']} frames")
+    if counts.get("f_task"):
+        parts.append(f"f_task(lane change, traffic signal) of the encoder for {counts['f_task']} frames "
+                     "that have no label")
+    if counts.get("none"):
+        parts.append(f"none for {counts['none']} frames (no label and no learned model's features; overall only)")
+    return "driving task: " + "; ".join(parts)
 
 
 def _pool_predictions(folds: list[Path], out: Path) -> Path:

@@ -82,7 +82,7 @@ class GridModel(nn.Module):
         """The conv net of ``config`` on these features with ``outputs`` channels per cell (and the prior side map)."""
         c = self.config
         return RewardNet(
-            self.feature_channels, channels=c.conv_channels, n_tasks=N_TASKS, n_actions=outputs,
+            self.feature_channels, channels=c.conv_channels, n_tasks=N_TASKS if c.use_task else 0, n_actions=outputs,
             use_speed=c.use_speed, speed_features=c.speed_features, speed_scale_kmh=c.speed_scale_kmh,
             kernel_size=c.kernel_size, coord_maps=c.coord_maps, side_maps=1 if c.prior_map else 0,
         )

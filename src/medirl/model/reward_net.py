@@ -27,7 +27,9 @@ from torch.nn import functional as F
 
 
 def task_maps(task: torch.Tensor, n_tasks: int, grid: tuple[int, int], dtype: torch.dtype) -> torch.Tensor:
-    """One-hot task maps ``[B, n_tasks, n, m]`` from task indices ``[B]`` int64."""
+    """One-hot task maps ``[B, n_tasks, n, m]`` from task indices ``[B]`` int64 (``n_tasks = 0``: no maps)."""
+    if n_tasks == 0:
+        return torch.zeros((task.shape[0], 0, grid[0], grid[1]), dtype=dtype, device=task.device)
     if task.numel() and (int(task.min()) < 0 or int(task.max()) >= n_tasks):
         raise ValueError(f"task index out of range [0, {n_tasks}): {task.tolist()}")
     onehot = F.one_hot(task.long(), n_tasks).to(dtype)

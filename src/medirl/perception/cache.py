@@ -322,6 +322,10 @@ class FeatureCache:
                     self._chunks.pop(next(iter(self._chunks)))
                 self._chunks[(video, k)] = block[(k - k0) * rc:(k - k0 + 1) * rc]
 
+    def frame_tasks(self, video: str) -> np.ndarray:
+        """``[frames]`` int64 driving-task index of every frame of ``video`` (the label, else ``f_task``)."""
+        return np.asarray(self._scalars(video, self._video(video))["task"], dtype=np.int64)
+
     def read(self, video: str, frames: Sequence[int] | np.ndarray) -> FeatureStack:
         """The stacks of ``frames`` (0-based indices, any order) of ``video``: ``[B, C, n, m]`` float32."""
         return self.read_batch([(video, frames)])

@@ -1,0 +1,106 @@
+"""The paper's protocol: its published values in the repository, and the paper-table configs run on fixtures."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+from experiments_fixtures import write_bdda, write_dada2000, write_dreyeve, write_eyecar
+
+from medirl.cli.main import cli as main
+from medirl.experiments.ablation import VARIANTS
+from medirl.experiments.published import PUBLISHED_SUFFIX, read_published
+from medirl.experiments.tables import ResultTable
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIGS = REPO / "configs" / "benchmark"
+PUBLISHED = REPO / "configs" / "published" / "baee2021.csv"
+SHARED = REPO.parent / "shared" / "published" / "baee2021.csv"
+
+
+def test_the_papers_values_are_in_the_repository():
+    values = read_published(PUBLISHED)
+    assert len(values) == 395
+    if SHARED.is_file():  # the copy is unchanged
+        assert PUBLISHED.read_bytes() == SHARED.read_bytes()
+    medirl = values[(values.dataset == "bdda") & (values.model == "MEDIRL")]
+    assert set(medirl.group) == {"lane_keeping", "merging_in", "braking"}
+    ablation = values[values.model.str.startswith("ablation ")]
+    assert sorted({int(m.split(":")[0].split()[1]) for m in ablation.model}) == list(range(1, 12))
+    assert set(ablation.dataset) == {"bdda", "eyecar"}
+
+
+@pytest.fixture()
+def roots(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    write_dreyeve(tmp_path / "dreyeve")
+    write_bdda(tmp_path / "bdda")
+    write_dada2000(tmp_path / "dada2000")
+    write_eyecar(tmp_path / "eyecar", tmp_path / "eyecar_frames")
+    for name in ("dreyeve", "bdda", "dada2000", "eyecar"):
+        monkeypatch.setenv(f"MEDIRL_{name.upper()}_ROOT", str(tmp_path / name))
+    monkeypatch.setenv("MEDIRL_EYECAR_FRAMES", str(tmp_path / "eyecar_frames"))
+    return tmp_path
+
+
+def _plan(args: list[str]) -> dict:
+    result = CliRunner().invoke(main, [*args, "--dry-run"])
+    assert result.exit_code == 0, result.output
+    out = Path(args[args.index("--out") + 1])
+    return json.loads((out / "plan.json").read_text())
+
+
+def test_paper_configs_plan_their_published_comparisons(roots: Path) -> None:
+    values = read_published(PUBLISHED)
+    count = values.groupby("dataset").size()
+    plan = _plan(["benchmark", "--config", str(CONFIGS / "paper_table2.yaml"), "--out", str(roots / "t2")])
+    compares = {s["target"]: s["detail"] for s in plan["steps"] if s["kind"] == "compare" and s["status"] == "run"}
+    assert compares == {d: f"{count[d]} published values of ../published/baee2021.csv" for d in ("dreyeve", "bdda", "dada2000")}
+    # nothing silently dropped: the values of datasets Table 2 does not test are counted
+    skipped = [s for s in plan["steps"] if s["status"] == "skip"]
+    assert [s["detail"] for s in skipped] == [f"{count['bdda_foggy'] + count['eyecar']} published values of datasets "
+                                              f"not tested here (bdda_foggy {count['bdda_foggy']}, eyecar {count['eyecar']})"]
+    assert sum(count) == 395
+    assert [s["target"] for s in plan["steps"] if s["kind"] == "train"] == ["medirl on bdda", "readout on bdda"]
+    plan = _plan(["benchmark", "--config", str(CONFIGS / "paper_table3.yaml"), "--out", str(roots / "t3")])
+    assert sorted(s["target"] for s in plan["steps"] if s["kind"] == "train") == [
+        "medirl on bdda", "medirl on dada2000", "medirl on dreyeve"]
+    assert [s["target"] for s in plan["steps"] if s["kind"] == "compare" and s["status"] == "run"] == ["eyecar"]
+    plan = _plan(["ablate", "--config", str(CONFIGS / "paper_ablation.yaml"), "--out", str(roots / "ab")])
+    trains = [s["target"] for s in plan["steps"] if s["kind"] == "train"]
+    assert trains == [f"{v.name} on bdda" for v in VARIANTS]
+    assert sorted(s["target"] for s in plan["steps"] if s["kind"] == "compare" and s["status"] == "run") == ["bdda", "eyecar"]
+    plan = _plan(["benchmark", "--config", str(CONFIGS / "eyecar_leave_one_out.yaml"), "--out", str(roots / "loo")])
+    folds = plan["datasets"]["eyecar"]["fold_splits"]
+    assert len(folds) == 3 and all(f["test"] == 1 for f in folds)  # one fold per fixture video
+
+
+@pytest.mark.slow
+def test_paper_table2_on_fixtures_sets_every_published_value_beside_ours(roots: Path) -> None:
+    out = roots / "run"
+    result = CliRunner().invoke(main, [
+        "benchmark", "--config", str(CONFIGS / "paper_table2.yaml"), "--out", str(out), "--no-progress",
+        "--set", "frames=all", "--set", "medirl.train.epochs=1", "--set", "medirl.train.batch_sequences=2",
+        "--set", "medirl.train.sampling=all", "--set", "medirl.maps.sequence_length=2",
+        "--set", "medirl.eval.bootstrap_samples=20", "--set", "write_predictions=false"])
+    assert result.exit_code == 0, result.output
+    values = read_published(PUBLISHED)
+    for dataset in ("dreyeve", "bdda", "dada2000"):
+        ours = ResultTable.from_json(json.loads((out / "tables" / f"{dataset}_task.json").read_text()))
+        joined = ResultTable.from_json(json.loads((out / "tables" / f"{dataset}_vs_published.json").read_text()))
+        paper = values[values.dataset == dataset]
+        assert joined.rows == ours.rows + [f"{m}{PUBLISHED_SUFFIX}" for m in dict.fromkeys(paper.model)]
+        # every published value is a cell, and every cell is either ours (with frames) or the paper's
+        for rec in paper.itertuples():
+            assert joined.value(f"{rec.model}{PUBLISHED_SUFFIX}", rec.group, rec.metric) == pytest.approx(rec.value)
+        published_cells = [k for k in joined.cells if k[0].endswith(PUBLISHED_SUFFIX)]
+        assert len(published_cells) == len(paper)
+        for key, cell in joined.cells.items():
+            if not key[0].endswith(PUBLISHED_SUFFIX):
+                assert key in ours.cells and cell.n_frames > 0
+        # no fixture frame has a task label: every task comes from the encoder's f_task, and the notes say so
+        frames = pd.read_csv(out / dataset / "frames.csv")
+        assert set(frames["task_source"]) == {"f_task"} and frames["task"].notna().all()
+        assert any(n.startswith("driving task: f_task(lane change, traffic signal)") for n in ours.notes), ours.notes
