@@ -8,6 +8,7 @@ forward, 24 frames per photograph at 1024x576.
 
     python benchmarks/perception.py [--photos 5] [--frames 24] [--threads 2]
     python benchmarks/perception.py --preset single_frame_maps --throughput-only   # a training preset's encoder
+    python benchmarks/perception.py --throughput-only --runtime torch               # eager torch for the backbone
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--preset", default=None, help="the perception section of a training preset (e.g. single_frame_maps)")
     ap.add_argument("--throughput-only", action="store_true", help="only the throughput and stage tables")
+    ap.add_argument("--runtime", default=None, choices=["auto", "torch", "onnxruntime"],
+                    help="perception.runtime of the backbone (default: the config's, auto)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(args.threads)
@@ -94,6 +97,8 @@ def main() -> None:
         cfg = load_config([preset_path(args.preset)]).perception
     else:
         cfg = PerceptionConfig()
+    if args.runtime:
+        cfg = cfg.model_copy(update={"runtime": args.runtime})
     enc = Encoder(cfg)
     size = f"{cfg.input_height}x{cfg.input_width}"
 
@@ -115,7 +120,8 @@ def main() -> None:
     det_ms = median_ms(lambda: [enc.detector.detect([f], (144, 256)) for f in raw[:24]]) / 24
     if args.throughput_only:
         print(f"## encoder throughput ({n_frames} frames of {len(videos)} pseudo-videos, 1024x576 in, {size} model "
-              f"input{f', preset {args.preset}' if args.preset else ''}, {args.threads} threads)\n")
+              f"input{f', preset {args.preset}' if args.preset else ''}, backbone on {type(enc.backbone).__name__}, "
+              f"{args.threads} threads)\n")
         print(f"| measure | value |\n| --- | --- |\n| encoder throughput | {fps:.1f} frames/s ({total_ms / n_frames:.1f} "
               "ms/frame) |")
         print("\n| stage (encoder's clocks) | ms/frame |\n| --- | --- |")

@@ -77,4 +77,4 @@ def test_train_uses_the_preset_and_records_its_data(deng_root: Path, tmp_path: P
                                    "--set", "train.sampling=all", "--set", "maps.sequence_length=1"])
     assert res.exit_code == 0, res.output
     cfg = yaml.safe_load((tmp_path / "p" / "config.yaml").read_text())
-    assert cfg["perception"]["input_height"] == 144 and cfg["predict"]["fixations_per_frame"] == 3
+    assert cfg["perception"]["input_height"] == 144 and cfg["irl"]["horizon"] == 30 and not cfg["model"]["prior_map"]

@@ -8,9 +8,9 @@ The file is long format, one value per line::
 ``dataset`` is a test dataset label of the benchmark, ``model`` the published model's
 name, ``group`` a driving task (:data:`medirl.data.types.TASKS`) or ``overall``,
 ``metric`` one of :data:`medirl.experiments.config.KNOWN_METRICS` (the paper's ``s-AUC``
-is ``sAUC``); ``source`` (optional) says where the number was read. The values are the
-user's: the project ships none, because no copy of the papers' tables could be checked
-here (docs/results.md).
+is ``sAUC``); ``source`` (optional) says where the number was read. The MEDIRL paper's
+395 values are in ``configs/published/baee2021.csv``; the paper configs
+(``configs/benchmark/paper_*.yaml``) name it.
 
 :func:`with_published` appends one row per published model, named ``"<model> (published)"``,
 to our per-task table, so both sit in the paper's layout with the best value per column in
