@@ -13,6 +13,8 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 #: Environment variable naming the Deng et al. 2016 traffic-image folder.
 DENG_ENV = "MEDIRL_DENG2016_ROOT"
+SCOUT_ENV = "MEDIRL_SCOUT_SAMPLE"
+SCOUT_DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "scout-annotations-sample"
 DENG_DEFAULT = REPO_ROOT.parent / "shared" / "data" / "deng2016-dev"
 
 
@@ -78,3 +80,11 @@ def no_network(monkeypatch: pytest.MonkeyPatch) -> list[object]:
     monkeypatch.setattr(socket, "create_connection", lambda address, *a, **k: guard(socket.socket(), address))
     return attempts
 
+
+@pytest.fixture(scope="session")
+def scout_sample() -> Path:
+    """SCOUT's real extra annotations (DR(eye)VE run 01, BDD-A video 1); skips where they are absent."""
+    root = Path(os.environ.get(SCOUT_ENV, SCOUT_DEFAULT))
+    if not (root / "DReyeVE" / "vehicle_data" / "01.xlsx").is_file():
+        pytest.skip(f"SCOUT annotation sample not found at {root} (set {SCOUT_ENV} to its folder)")
+    return root

@@ -403,7 +403,8 @@ def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[Map
 
     Columns: :data:`ID_COLUMNS`, any ``extra_columns`` (constant, e.g. the training
     dataset), then the metrics. Frames of a video are decoded once for all sources.
-    ``task`` is the dataset's label (``task_source`` ``label``); where a frame has none and
+    ``task`` is the dataset's label (``task_source`` ``label``, or what the loader says it came from,
+    e.g. ``annotations`` for SCOUT's sheets); where a frame has none and
     ``encoded_tasks(video)`` gives the encoder's per-frame task indices (the paper's
     ``f_task(c, I_signal)``, :func:`medirl.perception.task.f_task`), that task (``f_task``).
     """
@@ -445,7 +446,7 @@ def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[Map
                 pts = points.get(key)
                 counts = pool.counts(key, split.shape) if pts is not None and len(pool) else None
                 meta = frame.meta
-                task, source = meta.task or video.meta.task, "label"
+                task, source = meta.task or video.meta.task, meta.extra.get("task_source", "label")
                 if task is None:
                     task, source = (TASKS[int(derived[frame.index])], "f_task") if derived is not None else (None, None)
                 base = {"dataset": dataset_label, "video": video_name, "frame": frame.index,

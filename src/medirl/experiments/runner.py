@@ -630,6 +630,8 @@ def task_source_note(frames: pd.DataFrame) -> str:
     parts = []
     if counts.get("label"):
         parts.append(f"the dataset's label for {counts['label']} frames")
+    if counts.get("annotations"):
+        parts.append(f"the extra annotations' signals (lane change, deceleration) for {counts['annotations']} frames")
     if counts.get("f_task"):
         parts.append(f"f_task(lane change, traffic signal) of the encoder for {counts['f_task']} frames "
                      "that have no label")

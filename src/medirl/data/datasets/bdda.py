@@ -16,6 +16,7 @@ of the map video, or with a blank map, are skipped and reported when iterating.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from medirl.data.datasets.base import (
     VideoFileReader,
     format_error,
 )
+from medirl.data.datasets.scout import scout_folder, scout_frame_meta
 from medirl.data.datasets.tables import column_as_float, column_as_int, read_table
 from medirl.data.types import FrameMeta
 
@@ -62,10 +64,11 @@ def _read_speed(path: Path) -> dict[int, float]:
 class _ClipOpener:
     def __init__(
         self, name: str, camera: Path, gaze: Path, speed: Path | None, camera_fps: float | None,
-        gaze_fps: float | None, speed_fps: float, report: LoadReport,
+        gaze_fps: float | None, speed_fps: float, report: LoadReport, scout: Path | None = None,
     ) -> None:
         self.name, self.camera, self.gaze, self.speed = name, camera, gaze, speed
         self.camera_fps, self.gaze_fps, self.speed_fps, self.report = camera_fps, gaze_fps, speed_fps, report
+        self.scout = scout
 
     def __call__(self) -> IndexedVideo:
         camera, gaze = VideoFileReader(self.camera), VideoFileReader(self.gaze)
@@ -79,8 +82,11 @@ class _ClipOpener:
                 return None
             return np.ascontiguousarray(crop_map(gaze.read_gray(j)))
 
-        frame_meta: dict[int, dict[str, float]] = {}
-        if self.speed is not None:
+        frame_meta: dict[int, dict[str, Any]] = {}
+        if self.scout is not None:
+            # SCOUT's sheet: speed and the driving task per camera frame (frame numbers 0-based)
+            frame_meta = scout_frame_meta(self.scout, self.name, len(camera), 0, self.report)
+        elif self.speed is not None:
             speed = _read_speed(self.speed)
             for i in range(len(camera)):
                 s = speed.get(aligned_index(i, cam_fps, self.speed_fps))
@@ -102,9 +108,15 @@ def open_bdda(
     speed_fps: float = GAZE_FPS,
     split_seed: int = 0,
     split_rule: str = "paper",
+    scout_annotations: str | Path | None = None,
 ) -> IndexedDataset:
-    """Open BDD-A at ``root``; frame rates default to each file's own (30 and 29 fps as published)."""
+    """Open BDD-A at ``root``; frame rates default to each file's own (30 and 29 fps as published).
+
+    ``scout_annotations``: SCOUT's ``extra_annotations/BDD-A`` folder (:mod:`medirl.data.datasets.scout`):
+    each frame's task and speed from its sheet instead of the speed files.
+    """
     root = Path(root)
+    scout = scout_folder(scout_annotations)
     present = [f for f in SPLIT_FOLDERS if (root / f).is_dir()]
     if not present:
         raise format_error(root, f"split folders {', '.join(SPLIT_FOLDERS)} with camera_videos/ and gazemap_videos/", "none")
@@ -127,9 +139,11 @@ def open_bdda(
             speed = root / folder / speed_folder / f"{name}.csv"
             entries.append(VideoEntry(
                 name=name, split=SPLIT_FOLDERS[folder],
-                open=_ClipOpener(name, camera, gaze, speed if speed.is_file() else None, camera_fps, gaze_fps, speed_fps, report),
+                open=_ClipOpener(name, camera, gaze, speed if speed.is_file() else None, camera_fps, gaze_fps, speed_fps,
+                                 report, scout),
             ))
     return IndexedDataset(
         "bdda", root, entries, report, split_seed=split_seed, split_rule=split_rule,
-        options={"camera_fps": camera_fps, "gaze_fps": gaze_fps, "speed_folder": speed_folder},
+        options={"camera_fps": camera_fps, "gaze_fps": gaze_fps, "speed_folder": speed_folder,
+                 "scout_annotations": str(scout) if scout is not None else None},
     )

@@ -38,6 +38,8 @@ from medirl.data.datasets.base import (
     read_image_rgb,
     read_map_image,
 )
+from medirl.data.datasets.scout import read_scout_gaze, scout_frame_meta
+from medirl.data.datasets.scout import scout_folder as _scout_folder
 from medirl.data.splits import carve_validation
 from medirl.data.types import Fixation, FrameMeta
 
@@ -116,8 +118,10 @@ def read_gaze_table(path: Path, n_frames: int, observer: str, run: str, report: 
 
 
 class _RunOpener:
-    def __init__(self, run_dir: Path, design: dict[str, str], gaze_table: str, report: LoadReport) -> None:
+    def __init__(self, run_dir: Path, design: dict[str, str], gaze_table: str, report: LoadReport,
+                 scout: Path | None = None) -> None:
         self.run_dir, self.design, self.gaze_table, self.report = run_dir, design, gaze_table, report
+        self.scout = scout
 
     def __call__(self) -> IndexedVideo:
         run, d = self.run_dir.name, self.run_dir
@@ -152,11 +156,20 @@ class _RunOpener:
         observer = self.design.get("driver") or "driver"
         fixations: dict[int, list[Fixation]] = {}
         gaze_path = d / self.gaze_table
-        if gaze_path.is_file():
+        scout_gaze = self.scout / "gaze_data" / f"{run}.txt" if self.scout is not None else None
+        if scout_gaze is not None and scout_gaze.is_file():
+            fixations = read_scout_gaze(scout_gaze, n_frames, observer, run, self.report, fps)
+        elif gaze_path.is_file():
             fixations = read_gaze_table(gaze_path, n_frames, observer, run, self.report)
-        speed = _read_speed(d / "speed_course_coord.txt")
-        if not speed:
-            self.report.note(f"run {run}: no speed_course_coord.txt, speed unknown")
+        frame_meta: dict[int, dict[str, Any]]
+        if self.scout is not None:
+            # SCOUT's sheet: speed and the driving task per frame (frame numbers 1-based)
+            frame_meta = scout_frame_meta(self.scout, run, n_frames, 1, self.report)
+        else:
+            speed = _read_speed(d / "speed_course_coord.txt")
+            if not speed:
+                self.report.note(f"run {run}: no speed_course_coord.txt, speed unknown")
+            frame_meta = {f: {"speed_kmh": s} for f, s in speed.items() if 0 <= f < n_frames}
         meta = FrameMeta(
             time_of_day=self.design.get("light"), weather=self.design.get("weather"), scene=self.design.get("landscape"),
             extra={"driver": observer, "run": int(run)},
@@ -164,7 +177,7 @@ class _RunOpener:
         return IndexedVideo(
             run, fps, n_frames, meta, report=self.report, images=images, maps=maps,
             fixations=keep_inside(fixations, size, self.report, run),
-            frame_meta={f: {"speed_kmh": s} for f, s in speed.items() if 0 <= f < n_frames},
+            frame_meta=frame_meta,
             skip_blank_maps=True, size=size,
         )
 
@@ -176,11 +189,17 @@ def open_dreyeve(
     val_fraction: float = 0.1,
     split_seed: int = 0,
     split_rule: str = "paper",
+    scout_annotations: str | Path | None = None,
 ) -> IndexedDataset:
-    """Open DR(eye)VE at ``root`` (runs ``01``..``74``, any subset present)."""
+    """Open DR(eye)VE at ``root`` (runs ``01``..``74``, any subset present).
+
+    ``scout_annotations``: SCOUT's ``extra_annotations/DReyeVE`` folder (:mod:`medirl.data.datasets.scout`):
+    each frame's task and speed from its sheet, fixations from its ``gaze_data/<run>.txt``.
+    """
     root = Path(root)
     if not root.is_dir():
         raise format_error(root, "the DR(eye)VE folder with runs 01..74")
+    scout = _scout_folder(scout_annotations)
     design = _read_design(root)
     report = LoadReport()
     if not design:
@@ -196,10 +215,11 @@ def open_dreyeve(
     for name in carve_validation([n for n, s in splits.items() if s == "train"], val_fraction, split_seed):
         splits[name] = "val"
     entries = [
-        VideoEntry(name=r.name, open=_RunOpener(r, design.get(r.name, {}), gaze_table, report), split=splits[r.name])
+        VideoEntry(name=r.name, open=_RunOpener(r, design.get(r.name, {}), gaze_table, report, scout), split=splits[r.name])
         for r in runs
     ]
     return IndexedDataset(
         "dreyeve", root, entries, report, split_seed=split_seed, split_rule=split_rule,
-        options={"gaze_table": gaze_table, "val_fraction": val_fraction, "split_seed": split_seed},
+        options={"gaze_table": gaze_table, "val_fraction": val_fraction, "split_seed": split_seed,
+                 "scout_annotations": str(scout) if scout is not None else None},
     )

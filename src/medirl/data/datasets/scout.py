@@ -1,0 +1,135 @@
+"""SCOUT's extra annotations of DR(eye)VE and BDD-A: per-frame speed and driving task, DR(eye)VE gaze.
+
+SCOUT (Kotseruba & Tsotsos; ykotseruba/SCOUT, MIT) ships ``extra_annotations/DReyeVE`` and
+``extra_annotations/BDD-A``. The loaders' option ``scout_annotations: DIR`` points at one of them::
+
+    DIR/vehicle_data/<video>.xlsx   one row per video frame: frame (1-based for DR(eye)VE, 0-based for
+                                    BDD-A), speed km/h, course, lat, lon, lat_m, lon_m, lat action,
+                                    acc m/s^2, context
+    DIR/gaze_data/<run>.txt         DR(eye)VE only, space separated: frame_etg frame_gar X Y X_gar Y_gar
+                                    event_type code loc (X_gar, Y_gar: gaze in the garmin video)
+    DIR/exclude_videos.json         BDD-A only: videos SCOUT excludes, by split
+
+The driving task per frame, the paper's ``f_task`` made concrete with these signals:
+
+* ``merging_in`` where ``lat action`` is a lane change (left or right);
+* ``braking`` where the deceleration is at least :data:`BRAKING_ACC` (``acc <= -1.0`` m/s^2);
+* ``lane_keeping`` otherwise (turns and U-turns included: the paper's tasks have no turning).
+
+A lane change wins over a deceleration. ``-1.0`` m/s^2 is a firm deceleration, past coasting and
+engine braking (about -0.5). On the real sample (``../shared/data/scout-annotations-sample``) it
+selects 409 of the 7,500 frames of DR(eye)VE run 01 (-0.5 would select 612, -1.5 133), 20 of them
+inside a lane change, so run 01 has 48 merging-in, 389 braking and 7,063 lane-keeping frames; it
+selects none of BDD-A video 1, whose strongest deceleration is -0.78. Frames get ``task_source:
+annotations`` in their metadata. SCOUT's ``exclude_videos.json`` is not applied (the loader keeps
+every video it can read and reports what it skips).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from medirl.data.datasets.base import LoadReport, format_error
+from medirl.data.types import Fixation
+
+#: deceleration (m/s^2, negative) from which a frame is braking
+BRAKING_ACC = -1.0
+SHEET_COLUMNS = ("frame", "speed", "lat action", "acc")
+GAZE_COLUMNS = ("frame_gar", "X_gar", "Y_gar", "event_type")
+
+
+def scout_folder(path: str | Path | None) -> Path | None:
+    """The option's folder, checked: it must hold ``vehicle_data/`` (None: no annotations)."""
+    if path is None:
+        return None
+    folder = Path(path).expanduser()
+    if not (folder / "vehicle_data").is_dir():
+        raise format_error(folder, "SCOUT's extra_annotations/DReyeVE or extra_annotations/BDD-A folder "
+                           "(with vehicle_data/)", "no vehicle_data/ folder")
+    return folder
+
+
+def read_vehicle_sheet(path: Path, first_frame: int) -> pd.DataFrame:
+    """A SCOUT vehicle sheet as columns ``frame`` (0-based), ``speed_kmh``, ``task``; errors name the file."""
+    if not path.is_file():
+        raise format_error(path, "a SCOUT vehicle_data sheet (.xlsx)", "no such file")
+    try:
+        table = pd.read_excel(path)
+    except (ValueError, OSError, KeyError) as exc:
+        raise format_error(path, "an .xlsx sheet readable by pandas/openpyxl", " ".join(str(exc).split())) from None
+    missing = [c for c in SHEET_COLUMNS if c not in table.columns]
+    if missing:
+        raise format_error(path, f"columns {', '.join(SHEET_COLUMNS)}", f"header {', '.join(map(str, table.columns))}")
+    frame = pd.to_numeric(table["frame"], errors="coerce")
+    bad = frame.isna() | (frame != frame.round())
+    if bool(bad.any()):
+        row = int(np.flatnonzero(bad.to_numpy())[0]) + 2
+        raise format_error(f"{path}, row {row}", "an integer frame number", repr(table["frame"].iloc[row - 2]))
+    action = table["lat action"].astype("string").fillna("").str.strip().str.lower()
+    acc = pd.to_numeric(table["acc"], errors="coerce").to_numpy(dtype=np.float64)
+    task = np.where(action.str.contains("lane change").to_numpy(), "merging_in",
+                    np.where(np.nan_to_num(acc, nan=0.0) <= BRAKING_ACC, "braking", "lane_keeping"))
+    return pd.DataFrame({"frame": frame.astype(np.int64).to_numpy() - first_frame,
+                         "speed_kmh": pd.to_numeric(table["speed"], errors="coerce").to_numpy(dtype=np.float64),
+                         "task": task})
+
+
+def scout_frame_meta(folder: Path, video: str, n_frames: int, first_frame: int,
+                     report: LoadReport) -> dict[int, dict[str, object]]:
+    """``{frame: {task, speed_kmh, extra}}`` of one video from ``folder/vehicle_data/<video>.xlsx``.
+
+    Rows outside ``[0, n_frames)`` are counted (``scout_frame_outside_video``); a video without a
+    sheet is a note and gets no metadata.
+    """
+    path = folder / "vehicle_data" / f"{video}.xlsx"
+    if not path.is_file():
+        report.note(f"{video}: no SCOUT sheet {path}; task and speed unknown")
+        return {}
+    sheet = read_vehicle_sheet(path, first_frame)
+    inside = (sheet["frame"] >= 0) & (sheet["frame"] < n_frames)
+    report.exclude_many("scout_frame_outside_video",
+                        [f"{video}:{path.name}:frame {f + first_frame}" for f in sheet["frame"][~inside]])
+    out: dict[int, dict[str, object]] = {}
+    for rec in sheet[inside].itertuples():
+        meta: dict[str, object] = {"task": str(rec.task), "extra": {"task_source": "annotations"}}
+        if np.isfinite(rec.speed_kmh):
+            meta["speed_kmh"] = float(rec.speed_kmh)
+        out[int(rec.frame)] = meta
+    return out
+
+
+def read_scout_gaze(path: Path, n_frames: int, observer: str, run: str, report: LoadReport,
+                    fps: float) -> dict[int, list[Fixation]]:
+    """DR(eye)VE fixations in garmin-video pixels from SCOUT's ``gaze_data/<run>.txt``.
+
+    Keeps rows with ``event_type`` Fixation and finite ``frame_gar``, ``X_gar``, ``Y_gar``; the
+    others are counted by reason. X/Y are taken as 1-based pixel coordinates, like the official
+    release's gaze tables (pixel k's centre is k - 0.5 here).
+    """
+    try:
+        table = pd.read_csv(path, sep=r"\s+", dtype={"event_type": str})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise format_error(path, f"a space-separated table with header {' '.join(GAZE_COLUMNS)} ...", str(exc)) from None
+    missing = [c for c in GAZE_COLUMNS if c not in table.columns]
+    if missing:
+        raise format_error(path, f"columns {' '.join(GAZE_COLUMNS)}", f"header {' '.join(map(str, table.columns))}")
+    frame = pd.to_numeric(table["frame_gar"], errors="coerce").to_numpy(dtype=np.float64)
+    x = pd.to_numeric(table["X_gar"], errors="coerce").to_numpy(dtype=np.float64)
+    y = pd.to_numeric(table["Y_gar"], errors="coerce").to_numpy(dtype=np.float64)
+    event = table["event_type"].fillna("").str.strip().str.lower().to_numpy()
+    rows = np.arange(len(table)) + 2
+    keep = np.ones(len(table), dtype=bool)
+    for reason, bad in (("gaze_not_fixation", event != "fixation"),
+                        ("gaze_not_projected", ~(np.isfinite(frame) & np.isfinite(x) & np.isfinite(y)))):
+        report.exclude_many(reason, [f"{run}:{path.name}:{r}" for r in rows[keep & bad]])
+        keep &= ~bad
+    frames = np.round(frame[keep]).astype(np.int64)
+    inside = (frames >= 0) & (frames < n_frames)
+    report.exclude_many("gaze_frame_outside_video", [f"{run}:{path.name}:{r}" for r in rows[keep][~inside]])
+    out: dict[int, list[Fixation]] = {}
+    for f, xx, yy in zip(frames[inside], x[keep][inside] - 0.5, y[keep][inside] - 0.5, strict=True):
+        out.setdefault(int(f), []).append(Fixation(observer=observer, x=float(xx), y=float(yy), onset=int(f) / fps))
+    return out

@@ -1,0 +1,99 @@
+"""SCOUT's extra annotations on DR(eye)VE and BDD-A: the real sample files, with tiny format-faithful videos."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from medirl.cli.main import cli
+from medirl.data.datasets import open_dataset
+from medirl.data.datasets.base import LoadReport
+from medirl.data.datasets.scout import (
+    BRAKING_ACC,
+    read_scout_gaze,
+    read_vehicle_sheet,
+    scout_frame_meta,
+)
+
+
+def test_vehicle_sheets_give_tasks_and_speed(scout_sample: Path) -> None:
+    run = read_vehicle_sheet(scout_sample / "DReyeVE" / "vehicle_data" / "01.xlsx", first_frame=1)
+    assert len(run) == 7500 and run.frame.min() == 0 and run.frame.max() == 7499
+    counts = run.task.value_counts().to_dict()
+    # 48 lane-change frames; 409 frames at acc <= -1.0 m/s^2, 20 of them during a lane change (merging in wins)
+    assert counts == {"lane_keeping": 7500 - 48 - 389, "merging_in": 48, "braking": 389}
+    assert BRAKING_ACC == -1.0 and run.speed_kmh.iloc[0] == 34.0
+    clip = read_vehicle_sheet(scout_sample / "BDD-A" / "vehicle_data" / "1.xlsx", first_frame=0)
+    assert len(clip) == 292 and clip.frame.min() == 0 and set(clip.task) == {"lane_keeping"}
+    report = LoadReport()
+    meta = scout_frame_meta(scout_sample / "DReyeVE", "01", 100, 1, report)
+    assert sorted(meta) == list(range(100)) and meta[0]["extra"] == {"task_source": "annotations"}
+    assert len(report.excluded["scout_frame_outside_video"]) == 7400
+
+
+def test_scout_gaze_keeps_projected_fixations(scout_sample: Path) -> None:
+    report = LoadReport()
+    path = scout_sample / "DReyeVE" / "gaze_data" / "01.txt"
+    fixations = read_scout_gaze(path, 7500, "D8", "01", report, 25.0)
+    kept = sum(len(v) for v in fixations.values())
+    rows = sum(1 for _ in path.open()) - 1
+    assert rows == 18069
+    # every row is kept or counted under one reason
+    assert kept + sum(len(v) for v in report.excluded.values()) == rows
+    assert len(report.excluded["gaze_not_fixation"]) == rows - 14633 and kept > 10000
+    xs = np.array([f.x for v in fixations.values() for f in v])
+    assert 0 <= xs.min() and xs.max() < 1920
+
+
+def _video(path: Path, n: int, size: tuple[int, int] = (18, 32)) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), 25.0, (size[1], size[0]))
+    frame = np.zeros((*size, 3), np.uint8)
+    frame[4:14, 8:24] = 200
+    for _ in range(n):
+        writer.write(frame)
+    writer.release()
+
+
+@pytest.mark.slow
+def test_dreyeve_run_01_has_all_three_tasks_with_scout_annotations(scout_sample: Path, tmp_path: Path) -> None:
+    root = tmp_path / "dreyeve"
+    _video(root / "01" / "video_garmin.avi", 7500)
+    _video(root / "01" / "video_saliency.avi", 7500)
+    out = tmp_path / "stats.json"
+    result = CliRunner().invoke(cli, ["data", "stats", "--dataset", "dreyeve", "--root", str(root),
+                                      "--option", f"scout_annotations={scout_sample / 'DReyeVE'}", "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    stats = json.loads(out.read_text())
+    assert stats["tasks_by_frame"] == {"lane_keeping": 7063, "merging_in": 48, "braking": 389}
+    assert "task merging_in (frames)" in result.output
+    ds = open_dataset("dreyeve", root, scout_annotations=scout_sample / "DReyeVE")
+    video = ds.video("01")
+    meta = video.meta_of(0)
+    assert meta.speed_kmh == 34.0 and meta.extra["task_source"] == "annotations"
+    # the gaze is in garmin pixels: on a 1920x1080 run (60 frames here) the first frames have fixations
+    full = tmp_path / "full"
+    _video(full / "01" / "video_garmin.avi", 60, (1080, 1920))
+    _video(full / "01" / "video_saliency.avi", 60, (1080, 1920))
+    video = open_dataset("dreyeve", full, scout_annotations=scout_sample / "DReyeVE").video("01")
+    assert sum(len(f.fixations) for f in video.frames(range(60), load_image=False)) > 20
+    with pytest.raises(ValueError, match="no vehicle_data/ folder"):
+        open_dataset("dreyeve", root, scout_annotations=tmp_path)
+
+
+def test_bad_sheet_is_named(tmp_path: Path) -> None:
+    import pandas as pd
+
+    path = tmp_path / "vehicle_data" / "7.xlsx"
+    path.parent.mkdir()
+    pd.DataFrame({"frame": [0, 1], "speed": [3.0, 4.0], "acc": [0.0, -2.0]}).to_excel(path)
+    with pytest.raises(ValueError, match=r"7\.xlsx.*columns frame, speed, lat action, acc"):
+        read_vehicle_sheet(path, 0)
+    pd.DataFrame({"frame": [0, 1.5], "speed": [3.0, 4.0], "lat action": [None, None], "acc": [0.0, -2.0]}).to_excel(path)
+    with pytest.raises(ValueError, match=r"7\.xlsx, row 3"):
+        read_vehicle_sheet(path, 0)
