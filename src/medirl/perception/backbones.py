@@ -12,9 +12,12 @@ learned projection) and pools the map to the patch grid.
 | ``deeplabv3_resnet50`` | COCO (VOC labels) segmentation, local file | ResNet-50 ``layer4`` (dilated) | 8 | 2048 |
 | ``fcn_resnet50`` | COCO (VOC labels) segmentation, local file | ResNet-50 ``layer4`` (dilated) | 8 | 2048 |
 
+``timm:<name>`` is any timm model's feature stage (:func:`timm_backbone`; e.g. ``timm:hrnet_w18``,
+the paper's kind of scene network), stride and channels from timm's ``feature_info``.
+
 Full-strength weights are never downloaded: they are read from ``weights_path`` or from
-torch's hub cache (``torch.hub.get_dir()/checkpoints/<file>``), and a missing file is an
-error naming it and where to get it.
+torch's hub cache (``torch.hub.get_dir()/checkpoints/<file>``, timm: the Hugging Face cache,
+offline), and a missing file is an error naming it and where to get it.
 """
 
 from __future__ import annotations
@@ -289,13 +292,92 @@ BACKBONES: dict[str, Callable[..., Backbone]] = {
 }
 
 
+TIMM_PREFIX = "timm:"
+
+
+class _FirstFeature(nn.Module):
+    """A timm ``features_only`` model with one ``out_indices`` entry: its one feature map."""
+
+    def __init__(self, net: nn.Module) -> None:
+        super().__init__()
+        self.net = net
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        out: torch.Tensor = self.net(x)[0]
+        return out
+
+
+def timm_backbone(name: str, weights_path: str | Path | None = None, pretrained: bool = True,
+                  layer: str | None = None) -> Backbone:
+    """Any timm model's feature stage as a backbone (``perception.backbone: timm:<name>``), e.g. ``hrnet_w18``.
+
+    ``layer``: the index of the stage in timm's ``feature_info`` (None: the stride-16 stage, else
+    the last). Weights: ``weights_path`` (the model's own state dict, ``.pth``/``.safetensors``),
+    else the Hugging Face hub cache, read offline (``HF_HUB_OFFLINE``): nothing is downloaded, and
+    a model not in the cache is an error naming it. ``pretrained=False``: random weights (tests).
+    """
+    import os
+
+    import timm
+
+    if name not in timm.list_models():
+        raise KeyError(f"timm has no model {name!r} (timm.list_models() lists them)")
+    probe = timm.create_model(name, pretrained=False, features_only=True)
+    strides, channels = list(probe.feature_info.reduction()), list(probe.feature_info.channels())
+    if layer is None:
+        index = strides.index(16) if 16 in strides else len(strides) - 1
+    else:
+        if not layer.lstrip("-").isdigit() or not -len(strides) <= int(layer) < len(strides):
+            raise KeyError(f"timm:{name} has feature stages 0..{len(strides) - 1} (strides {strides}); "
+                           f"perception.backbone_layer={layer!r}")
+        index = int(layer) % len(strides)
+    kwargs: dict[str, object] = {"features_only": True, "out_indices": (index,)}
+    if not pretrained:
+        net = timm.create_model(name, pretrained=False, **kwargs)
+    elif weights_path is not None:
+        path = Path(weights_path).expanduser()
+        if not path.is_file():
+            raise WeightsNotFoundError(f"timm:{name} weights file not found: {path}")
+        net = timm.create_model(name, pretrained=True, pretrained_cfg_overlay={"file": str(path)}, **kwargs)
+    else:
+        import huggingface_hub.constants as hub
+
+        # the cache only, never a download at run time; huggingface_hub reads the variable when it is
+        # imported, so its constant is set too, for this call
+        before, before_flag = os.environ.get("HF_HUB_OFFLINE"), hub.HF_HUB_OFFLINE
+        os.environ["HF_HUB_OFFLINE"] = "1"
+        hub.HF_HUB_OFFLINE = True
+        try:
+            net = timm.create_model(name, pretrained=True, **kwargs)
+        except Exception as exc:  # hub errors come in several types; all mean "not in the cache"
+            raise WeightsNotFoundError(
+                f"timm:{name}: pretrained weights are not in the Hugging Face cache and are never downloaded at run "
+                f"time; download them once (timm.create_model({name!r}, pretrained=True) with network) or give "
+                f"perception.backbone_weights=FILE ({type(exc).__name__})") from None
+        finally:
+            hub.HF_HUB_OFFLINE = before_flag
+            if before is None:
+                os.environ.pop("HF_HUB_OFFLINE", None)
+            else:
+                os.environ["HF_HUB_OFFLINE"] = before
+    cfg = getattr(net, "pretrained_cfg", None) or probe.pretrained_cfg
+    mean = tuple(255.0 * float(v) for v in cfg.get("mean", (0.485, 0.456, 0.406)))
+    std = tuple(255.0 * float(v) for v in cfg.get("std", (0.229, 0.224, 0.225)))
+    return Backbone(f"{TIMM_PREFIX}{name}", _FirstFeature(net), strides[index], channels[index],
+                    mean, std)  # type: ignore[arg-type]
+
+
 def build_backbone(name: str, weights_path: str | Path | None = None, pretrained: bool = True,
                    layer: str | None = None) -> Backbone:
     """The backbone ``name`` in inference mode (``pretrained=False``: random weights, for tests).
 
     ``layer`` picks the feature layer where the backbone offers several (``efficientnet_lite0``:
-    :data:`LITE0_LAYERS`); None is the backbone's default.
+    :data:`LITE0_LAYERS`; ``timm:<name>``: a feature stage index); None is the backbone's default.
     """
+    if name.startswith(TIMM_PREFIX):
+        model = timm_backbone(name[len(TIMM_PREFIX):], weights_path, pretrained, layer)
+        model.eval().requires_grad_(False)
+        return model
     if name not in BACKBONES:
         raise KeyError(f"unknown backbone {name!r}; choose one of {', '.join(BACKBONES)}")
     if layer is not None and name != "efficientnet_lite0":

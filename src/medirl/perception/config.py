@@ -71,8 +71,8 @@ class PerceptionConfig(StrictModel):
     signal_min_score: float = Field(0.4, ge=0.0, le=1.0, description="traffic light / stop sign score for I_signal")
 
     # learned models, batching and the cache (medirl.perception.backbones / detectors / encoder / cache)
-    backbone: str = Field("efficientnet_lite0", description="scene backbone for X: efficientnet_lite0, mobilenet_v2, deeplabv3_resnet50, fcn_resnet50")
-    backbone_layer: str | None = Field(None, description="feature layer of the backbone where it has several (efficientnet_lite0: stage5 = stride 16, 112 channels; stage6, stage7, head = stride 32 with 192, 320, 1280); None = its default")
+    backbone: str = Field("efficientnet_lite0", description="scene backbone for X: efficientnet_lite0, mobilenet_v2, deeplabv3_resnet50, fcn_resnet50, or timm:<name> (any timm model's feature stage, e.g. timm:hrnet_w18)")
+    backbone_layer: str | None = Field(None, description="feature layer of the backbone where it has several (efficientnet_lite0: stage5 = stride 16, 112 channels; stage6, stage7, head = stride 32 with 192, 320, 1280; timm:<name>: a feature stage index); None = its default (timm: the stride-16 stage)")
     backbone_weights: str | None = Field(None, description="backbone weights file (None: the packaged file, or torch's hub cache for full-strength backbones)")
     x_channels: int = Field(32, ge=4, description="X channels after fixed contiguous channel-group averaging of the backbone map")
     roi_bins: int = Field(2, ge=1, description="position-sensitive ROI bins per side k; Y and Z get x_channels / k^2 channels")
