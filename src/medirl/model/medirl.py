@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Literal
 import torch
 from torch import nn
 
+from medirl.data.types import TASKS
 from medirl.irl import (
     STAY,
     GridMDP,
@@ -25,6 +26,7 @@ from medirl.irl import (
     visitation_matching_loss,
 )
 from medirl.irl.config import IRLConfig
+from medirl.irl.mdp import ACTIONS
 from medirl.model.config import ModelConfig
 from medirl.model.reward_net import RewardNet
 from medirl.perception.features import group_mask
@@ -32,8 +34,8 @@ from medirl.perception.features import group_mask
 if TYPE_CHECKING:
     from medirl.config.root import MedirlConfig
 
-N_TASKS = 3  # len(medirl.data.types.TASKS)
-N_ACTIONS = 7  # GridMDP's action set
+N_TASKS = len(TASKS)
+N_ACTIONS = len(ACTIONS)
 
 
 class GridModel(nn.Module):

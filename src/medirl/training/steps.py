@@ -104,7 +104,6 @@ class StepBuilder:
         self.radius = fovea_radius
         self.carry, self.memory = carry, memory
         self.mdp = GridMDP(*self.grid)
-        self.horizon = horizon
         longest = self.grid[0] + self.grid[1] - 1  # a saccade corner to corner plus its stay
         if "nll" in config.losses and horizon < longest:
             raise ValueError(f"irl.horizon={horizon} is shorter than the longest saccade on the {self.grid[0]}x"

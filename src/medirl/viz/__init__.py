@@ -1,1 +1,0 @@
-"""Visualisation: overlays, plots and pictures for people to check."""
