@@ -105,9 +105,20 @@ def test_dada_errors_name_the_file(dada_root: Path) -> None:
         open_dataset("dada2000", dada_root).video("1_002")
 
 
-@pytest.mark.skipif(importlib.util.find_spec("openpyxl") is not None, reason="openpyxl is installed")
-def test_dada_xlsx_without_openpyxl_is_a_clear_error(dada_root: Path) -> None:
-    (dada_root / "DADA2000_video_annotations.csv").unlink()
-    (dada_root / "DADA2000_video_annotations.xlsx").write_bytes(b"PK\x03\x04")
+def test_dada_xlsx_sheet_reads_like_the_csv(dada_root: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import pandas as pd
+
+    from medirl.data.datasets import dada2000
+
+    csv = dada_root / "DADA2000_video_annotations.csv"
+    want = dada2000.read_annotation_table(csv)
+    xlsx = dada_root / "DADA2000_video_annotations.xlsx"
+    pd.read_csv(csv).to_excel(xlsx, index=False)
+    assert dada2000.read_annotation_table(xlsx) == want
+    csv.unlink()
+    assert set(open_dataset("dada2000", dada_root).splits) == {"12_007", "1_001", "1_002"}
+    # where openpyxl is missing, the error says what to do
+    real = importlib.util.find_spec
+    monkeypatch.setattr(dada2000.importlib.util, "find_spec", lambda n, *a: None if n == "openpyxl" else real(n, *a))
     with pytest.raises(DatasetFormatError, match="openpyxl"):
         open_dataset("dada2000", dada_root)
