@@ -26,6 +26,7 @@ import importlib.util
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -322,7 +323,7 @@ def timm_backbone(name: str, weights_path: str | Path | None = None, pretrained:
 
     if name not in timm.list_models():
         raise KeyError(f"timm has no model {name!r} (timm.list_models() lists them)")
-    probe = timm.create_model(name, pretrained=False, features_only=True)
+    probe: Any = timm.create_model(name, pretrained=False, features_only=True)
     strides, channels = list(probe.feature_info.reduction()), list(probe.feature_info.channels())
     if layer is None:
         index = strides.index(16) if 16 in strides else len(strides) - 1
@@ -331,7 +332,8 @@ def timm_backbone(name: str, weights_path: str | Path | None = None, pretrained:
             raise KeyError(f"timm:{name} has feature stages 0..{len(strides) - 1} (strides {strides}); "
                            f"perception.backbone_layer={layer!r}")
         index = int(layer) % len(strides)
-    kwargs: dict[str, object] = {"features_only": True, "out_indices": (index,)}
+    kwargs: dict[str, Any] = {"features_only": True, "out_indices": (index,)}
+    net: Any
     if not pretrained:
         net = timm.create_model(name, pretrained=False, **kwargs)
     elif weights_path is not None:
