@@ -106,32 +106,46 @@ def test_paper_table2_on_fixtures_sets_every_published_value_beside_ours(roots: 
         assert any(n.startswith("driving task: f_task(lane change, traffic signal)") for n in ours.notes), ours.notes
 
 
+def _sheet(path: Path, first: int, n: int) -> None:
+    """A SCOUT vehicle sheet in its layout: two lane-change frames, two braking frames, the rest lane keeping."""
+    lat = ["lane change left"] * 2 + [None] * (n - 2)
+    acc = [0.0, 0.0, -2.0, -2.0] + [0.3] * (n - 4)
+    pd.DataFrame({"frame": range(first, first + n), "speed": [40.0] * n, "lat action": lat, "acc": acc}).to_excel(path)
+
+
 @pytest.mark.slow
-def test_dreyeve_with_scout_annotations_fills_all_three_task_columns(tmp_path: Path, monkeypatch) -> None:
-    """A real encode, train and score on the DR(eye)VE fixture whose frames carry SCOUT-style sheets."""
-    root = tmp_path / "dreyeve"
-    write_dreyeve(root)
-    scout = tmp_path / "scout" / "DReyeVE"
+@pytest.mark.parametrize("name", ["dreyeve", "bdda"])
+def test_scout_annotations_fill_all_three_task_columns(tmp_path: Path, monkeypatch, name: str) -> None:
+    """A real encode, train and score on the loader's fixture whose frames carry SCOUT-style sheets."""
+    root = tmp_path / name
+    scout = tmp_path / "scout" / name
     (scout / "vehicle_data").mkdir(parents=True)
-    for run in ("01", "02", "38"):  # the sheets' layout, frames 1-based: lane change, braking, lane keeping
-        # and the official per-run gaze table (1-based pixels), so the runs have scanpaths to learn from
-        (root / run / "gaze_garmin.txt").write_text("frame_gar X_gar Y_gar event_type loc\n" + "".join(
-            f"{k} {20 + 4 * k} {15 + k} Fixation Scene\n" for k in range(6)))
-        pd.DataFrame({"frame": range(1, 7), "speed": [40.0] * 6,
-                      "lat action": ["lane change left", "lane change left", None, None, None, None],
-                      "acc": [0.0, 0.0, -2.0, -2.0, 0.3, 0.3]}).to_excel(scout / "vehicle_data" / f"{run}.xlsx")
-    monkeypatch.setenv("MEDIRL_DREYEVE_ROOT", str(root))
-    out = tmp_path / "run"
     sets = ["frames=all", "medirl.train.epochs=1", "medirl.train.batch_sequences=2", "medirl.train.sampling=all",
             "medirl.maps.sequence_length=2", "medirl.eval.bootstrap_samples=20", "write_predictions=false",
             f"train.0.options.scout_annotations={scout}", f"test.0.options.scout_annotations={scout}"]
-    result = CliRunner().invoke(main, ["benchmark", "--config", str(CONFIGS / "dreyeve.yaml"), "--out", str(out),
+    if name == "dreyeve":
+        write_dreyeve(root)
+        for run in ("01", "02", "38"):  # 6 frames, sheet frames 1-based
+            # the official per-run gaze table (1-based pixels), so the runs have scanpaths to learn from
+            (root / run / "gaze_garmin.txt").write_text("frame_gar X_gar Y_gar event_type loc\n" + "".join(
+                f"{k} {20 + 4 * k} {15 + k} Fixation Scene\n" for k in range(6)))
+            _sheet(scout / "vehicle_data" / f"{run}.xlsx", 1, 6)
+        counts = {"merging_in": 2, "braking": 2, "lane_keeping": 2}
+    else:
+        write_bdda(root)
+        for clip in ("1001", "2002", "3003"):  # 8 frames, sheet frames 0-based; BDD-A has maps, no gaze
+            _sheet(scout / "vehicle_data" / f"{clip}.xlsx", 0, 8)
+        sets.append("medirl.train.losses=[visitation]")
+        counts = {"merging_in": 2, "braking": 2, "lane_keeping": 4}
+    monkeypatch.setenv(f"MEDIRL_{name.upper()}_ROOT", str(root))
+    out = tmp_path / "run"
+    result = CliRunner().invoke(main, ["benchmark", "--config", str(CONFIGS / f"{name}.yaml"), "--out", str(out),
                                        "--no-progress", *[a for s in sets for a in ("--set", s)]])
     assert result.exit_code == 0, result.output
-    frames = pd.read_csv(out / "dreyeve" / "frames.csv")
+    frames = pd.read_csv(out / name / "frames.csv")
     assert set(frames["task_source"]) == {"annotations"}
-    table = ResultTable.from_json(json.loads((out / "tables" / "dreyeve_task.json").read_text()))
-    for task, n in (("merging_in", 2), ("braking", 2), ("lane_keeping", 2)):
+    table = ResultTable.from_json(json.loads((out / "tables" / f"{name}_task.json").read_text()))
+    for task, n in counts.items():
         cell = table.cells[("medirl", task, "CC")]
         assert cell.n_frames == n and cell.mean == cell.mean  # a value, not NaN
     assert any("extra annotations' signals" in n for n in table.notes), table.notes
