@@ -19,14 +19,14 @@ from torch import Tensor
 
 from medirl.irl.mdp import GridMDP
 from medirl.irl.soft_vi import (
-    _action_major_index,
-    _batched_start,
-    _check_discount,
-    _check_horizon,
-    _check_reward,
-    _reward_internal,
-    _soft_vi_forward,
-    _visitation_forward,
+    action_major_index,
+    batched_start,
+    check_discount,
+    check_horizon,
+    check_reward,
+    reward_internal,
+    soft_vi_forward,
+    visitation_forward,
 )
 
 Reduction = Literal["sum", "mean", "none"]
@@ -146,18 +146,18 @@ def maxent_gradient(
 
     Returns ``MaxEntGradient(grad, expected, stays [B, S], per_step [B, H+1, S])``.
     """
-    _check_reward(mdp, reward)
-    _check_horizon(horizon)
-    _check_discount(discount)
+    check_reward(mdp, reward)
+    check_horizon(horizon)
+    check_discount(discount)
     if expert.shape != reward.shape:
         raise ValueError(f"expert {list(expert.shape)} must have the reward's shape {list(reward.shape)}")
-    start = _batched_start(mdp, start, reward.shape[0], reward.dtype)
-    nxt = _action_major_index(mdp, reward.device)
+    start = batched_start(mdp, start, reward.shape[0], reward.dtype)
+    nxt = action_major_index(mdp, reward.device)
     with torch.no_grad():
-        log_pi, _ = _soft_vi_forward(_reward_internal(reward.detach()), nxt, mdp.num_actions, horizon, float(discount))
+        log_pi, _ = soft_vi_forward(reward_internal(reward.detach()), nxt, mdp.num_actions, horizon, float(discount))
         start_i = start.detach().t().contiguous()
         state_reward = reward.dim() == 2
-        visits, stays, sa_counts = _visitation_forward(log_pi, start_i, nxt, want_sa=not state_reward)
+        visits, stays, sa_counts = visitation_forward(log_pi, start_i, nxt, want_sa=not state_reward)
         if state_reward:
             expected = visits[:horizon].sum(0).t()
         else:

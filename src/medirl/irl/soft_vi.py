@@ -22,6 +22,10 @@ Two implementations give the same numbers:
 
 Both accept float32 and float64 and any device; outputs of the fused path are
 ``[B, H, ...]`` views of time-major buffers (use ``.reshape``, not ``.view``).
+
+The fused kernels (``soft_vi_forward``, ``visitation_forward``), their layout helpers and the
+argument checks have public names because :mod:`medirl.irl.losses` builds the fused MaxEnt
+gradient from the same kernels.
 """
 
 from __future__ import annotations
@@ -52,7 +56,8 @@ class Visitation(NamedTuple):
 # ----------------------------------------------------------------------------- validation
 
 
-def _check_reward(mdp: GridMDP, reward: Tensor) -> None:
+def check_reward(mdp: GridMDP, reward: Tensor) -> None:
+    """Raise unless ``reward`` is a float ``[B, S]`` or ``[B, S, A]`` tensor for ``mdp`` (shared with losses)."""
     if not isinstance(reward, Tensor):
         raise TypeError(f"reward must be a torch.Tensor, got {type(reward).__name__}")
     if not reward.is_floating_point():
@@ -68,17 +73,19 @@ def _check_reward(mdp: GridMDP, reward: Tensor) -> None:
         )
 
 
-def _check_horizon(horizon: int) -> None:
+def check_horizon(horizon: int) -> None:
+    """Raise unless ``horizon`` is a positive int."""
     if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
         raise ValueError(f"horizon must be a positive integer, got {horizon!r}")
 
 
-def _check_discount(discount: float) -> None:
+def check_discount(discount: float) -> None:
+    """Raise unless ``discount`` is in ``[0, 1]``."""
     if not 0.0 <= float(discount) <= 1.0:
         raise ValueError(f"discount must be in [0, 1], got {discount}")
 
 
-def _batched_start(mdp: GridMDP, start: Tensor, batch: int, dtype: torch.dtype) -> Tensor:
+def batched_start(mdp: GridMDP, start: Tensor, batch: int, dtype: torch.dtype) -> Tensor:
     """``start`` ``[S]``, ``[1, S]`` or ``[B, S]`` as a ``[B, S]`` tensor of ``dtype`` (validated)."""
     if start.dim() == 1:
         start = start.unsqueeze(0)
@@ -103,16 +110,17 @@ def _reward_sa(reward: Tensor) -> Tensor:
 # action-major index ``nxt[a * S + s] = next(s, a)``.
 
 
-def _action_major_index(mdp: GridMDP, device: torch.device) -> Tensor:
+def action_major_index(mdp: GridMDP, device: torch.device) -> Tensor:
+    """``[A * S]`` next state of every (action, state) pair, action-major (the kernels' layout)."""
     return mdp.next_flat(device).view(mdp.num_states, mdp.num_actions).t().reshape(-1)
 
 
-def _reward_internal(reward: Tensor) -> Tensor:
+def reward_internal(reward: Tensor) -> Tensor:
     """``[B, S]`` -> ``[S, B]``; ``[B, S, A]`` -> ``[A, S, B]`` (contiguous)."""
     return reward.t().contiguous() if reward.dim() == 2 else reward.permute(2, 1, 0).contiguous()
 
 
-def _soft_vi_forward(
+def soft_vi_forward(
     reward: Tensor, nxt: Tensor, num_actions: int, horizon: int, discount: float
 ) -> tuple[Tensor, Tensor]:
     """``reward`` ``[S, B]`` or ``[A, S, B]`` -> ``log_pi [H, A, S, B]``, ``V [H, S, B]``."""
@@ -148,7 +156,7 @@ def _soft_vi_backward(
     g_q: Tensor | None,
     state_reward: bool,
 ) -> Tensor:
-    """Adjoint of :func:`_soft_vi_forward` (internal layout), returns dL/dR as ``[S, B]``/``[A, S, B]``.
+    """Adjoint of :func:`soft_vi_forward` (internal layout), returns dL/dR as ``[S, B]``/``[A, S, B]``.
 
     With ``C[t]`` the gradient reaching ``V[t]`` through ``Q[t-1]`` (``C[0] = 0``)::
 
@@ -204,7 +212,7 @@ class _SoftVIFunction(torch.autograd.Function):
     def forward(
         ctx: Any, reward: Tensor, nxt: Tensor, num_actions: int, horizon: int, discount: float, want_q: bool
     ) -> tuple[Tensor, Tensor, Tensor]:
-        log_pi, values = _soft_vi_forward(_reward_internal(reward), nxt, num_actions, horizon, discount)
+        log_pi, values = soft_vi_forward(reward_internal(reward), nxt, num_actions, horizon, discount)
         ctx.set_materialize_grads(False)  # unused outputs give None, not [B, H, S, A] zeros
         ctx.save_for_backward(log_pi, nxt)
         ctx.discount = discount
@@ -275,16 +283,16 @@ def soft_value_iteration(
     Returns:
         ``log_policy [B, H, S, A]``, or ``(log_policy, V, Q)`` when ``return_values``.
     """
-    _check_reward(mdp, reward)
-    _check_horizon(horizon)
-    _check_discount(discount)
+    check_reward(mdp, reward)
+    check_horizon(horizon)
+    check_discount(discount)
     if implementation == "autograd":
         log_pi, values, q_values = _soft_vi_autograd(
             _reward_sa(reward), mdp.next_flat(reward.device), mdp.num_actions, horizon, float(discount)
         )
     elif implementation == "fused":
         log_pi, values, q_values = _SoftVIFunction.apply(
-            reward, _action_major_index(mdp, reward.device), mdp.num_actions, horizon, float(discount), return_values
+            reward, action_major_index(mdp, reward.device), mdp.num_actions, horizon, float(discount), return_values
         )
     else:
         raise ValueError(f"implementation must be 'fused' or 'autograd', got {implementation!r}")
@@ -296,7 +304,7 @@ def soft_value_iteration(
 # ----------------------------------------------------------------------------- visitation kernels
 
 
-def _visitation_forward(
+def visitation_forward(
     log_pi: Tensor, start: Tensor, nxt: Tensor, want_sa: bool = False
 ) -> tuple[Tensor, Tensor, Tensor | None]:
     """Internal ``log_pi [H, A, S, B]``, ``start [S, B]`` -> ``D [H+1, S, B]``, ``stays [S, B]``
@@ -320,7 +328,7 @@ def _visitation_forward(
 def _visitation_backward(
     log_pi: Tensor, visits: Tensor, nxt: Tensor, g_visits: Tensor | None, g_stays: Tensor | None
 ) -> tuple[Tensor, Tensor]:
-    """Adjoint of :func:`_visitation_forward`: ``dL/dlog_pi [H, A, S, B]`` and ``dL/dstart [S, B]``.
+    """Adjoint of :func:`visitation_forward`: ``dL/dlog_pi [H, A, S, B]`` and ``dL/dstart [S, B]``.
 
     With ``adj[t]`` the total gradient reaching ``D[t]`` (``adj[H] = gD[H]``)::
 
@@ -352,7 +360,7 @@ class _VisitationFunction(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, log_pi: Tensor, start: Tensor, nxt: Tensor) -> tuple[Tensor, Tensor]:
         log_pi_i = log_pi.permute(1, 3, 2, 0).contiguous()
-        visits, stays, _ = _visitation_forward(log_pi_i, start.t().contiguous(), nxt)
+        visits, stays, _ = visitation_forward(log_pi_i, start.t().contiguous(), nxt)
         ctx.set_materialize_grads(False)
         ctx.save_for_backward(log_pi_i, visits, nxt)
         return visits.permute(2, 0, 1), stays.t()
@@ -412,16 +420,16 @@ def state_visitation(
         raise TypeError(f"log_policy must be float32 or float64, got {log_policy.dtype}")
     batch, full_horizon = log_policy.shape[0], log_policy.shape[1]
     horizon = full_horizon if horizon is None else horizon
-    _check_horizon(horizon)
+    check_horizon(horizon)
     if horizon > full_horizon:
         raise ValueError(f"horizon {horizon} exceeds the policy's {full_horizon} steps")
-    start = _batched_start(mdp, start, batch, log_policy.dtype)
+    start = batched_start(mdp, start, batch, log_policy.dtype)
     if horizon < full_horizon:
         log_policy = log_policy[:, :horizon]
     if implementation == "autograd":
         per_step, stays = _visitation_autograd(log_policy, start, mdp.next_flat(log_policy.device))
     elif implementation == "fused":
-        per_step, stays = _VisitationFunction.apply(log_policy, start, _action_major_index(mdp, log_policy.device))
+        per_step, stays = _VisitationFunction.apply(log_policy, start, action_major_index(mdp, log_policy.device))
     else:
         raise ValueError(f"implementation must be 'fused' or 'autograd', got {implementation!r}")
     return Visitation(per_step=per_step, total=per_step.sum(1), stays=stays)
