@@ -292,7 +292,7 @@ def _choose_frames(frames: pd.DataFrame, model: str, per_group: int, group: str 
 def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Path, frames_per_group: int,
                         clip_frames: int) -> dict[str, list[str]]:
     from medirl.data.datasets import open_dataset
-    from medirl.experiments.evaluation import baseline_source
+    from medirl.experiments.split_scoring import baseline_source
 
     parts: dict[str, list[str]] = {k: [] for k, _ in SECTIONS}
     frames = pd.read_csv(info["frames_csv"])
@@ -325,7 +325,7 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
 
     def size_of(video: str) -> tuple[int, int]:
         if video not in sizes:
-            from medirl.experiments.evaluation import video_frame_size
+            from medirl.experiments.split_scoring import video_frame_size
 
             sizes[video] = video_frame_size(ds, video)
         return sizes[video]

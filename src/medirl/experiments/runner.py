@@ -12,7 +12,7 @@ Output folder::
 
     OUT/config.yaml, environment.json, git.json   create_run_dir
     OUT/plan.json                      every step with its key and whether it ran or was reused
-    OUT/<test>/frames.csv              per-frame metrics of every model (medirl.experiments.evaluation)
+    OUT/<test>/frames.csv              per-frame metrics of every model (medirl.experiments.split_scoring)
     OUT/<test>/predictions/<model>/    MEDIRL maps, fixations.csv and overlay videos
     OUT/tables/<test>_<grouping>.{csv,json,md,tex}, OUT/tables/cross_dataset.*
     OUT/tables/<test>_vs_published.*   ours beside the config's published values (when given)
@@ -497,7 +497,7 @@ class BenchmarkRunner:
 
     def _run_once(self) -> BenchmarkResult:
         """Run every step of the plan on the datasets' splits (or this runner's fold)."""
-        from medirl.experiments.evaluation import (
+        from medirl.experiments.split_scoring import (
             MedirlSource,
             baseline_source,
             evaluate_split,
@@ -532,7 +532,7 @@ class BenchmarkRunner:
             split = read_prepared_split(prepared, spec.split, cfg.frames, max_frames_per_video=cfg.max_frames_per_video)
             maps_cfg = cfg.medirl.maps
             if maps_cfg.exclude_irrelevant:
-                from medirl.experiments.evaluation import IrrelevantExclusion, exclude_irrelevant
+                from medirl.experiments.split_scoring import IrrelevantExclusion, exclude_irrelevant
 
                 if not maps_cfg.irrelevant_classes:
                     raise ValueError("medirl.maps.exclude_irrelevant needs medirl.maps.irrelevant_classes")

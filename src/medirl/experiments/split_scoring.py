@@ -1,4 +1,7 @@
-"""Per-frame evaluation of map sources (MEDIRL checkpoints, baselines) on a prepared dataset split.
+"""Per-frame scoring of map sources (MEDIRL checkpoints, baselines) on a prepared dataset split (the benchmark's evaluate step).
+
+Not to be confused with :mod:`medirl.eval.evaluate`, which scores a folder of already predicted maps
+(``medirl evaluate``).
 
 The ground truth of a frame is what ``medirl data prepare`` wrote for it
 (``PREPARED/maps/<video>.npy`` at ``data.map_size``): the Gaussian fixation map of its

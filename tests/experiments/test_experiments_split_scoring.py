@@ -12,7 +12,7 @@ from medirl.data.datasets import open_dataset
 from medirl.data.prepare import prepare_dataset
 from medirl.data.synthetic import SyntheticConfig, generate_dataset
 from medirl.eval import metrics as M
-from medirl.experiments.evaluation import (
+from medirl.experiments.split_scoring import (
     IrrelevantExclusion,
     annotation_regions,
     baseline_source,
