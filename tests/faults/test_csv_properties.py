@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -77,28 +78,23 @@ def _check_published(data: bytes) -> None:
     assert len(values) == len(values["line"].unique())  # one row per line, none dropped or doubled
 
 
+#: reader name -> (its check, a valid file of its format)
+READERS = {"fixations": (_check_fixations, FIXATIONS), "published": (_check_published, PUBLISHED)}
+
+
+@pytest.mark.parametrize("reader", sorted(READERS))
 @SETTINGS
-@given(st.binary(max_size=300))
-def test_fixation_reader_on_random_bytes(data: bytes) -> None:
-    _check_fixations(data)
+@given(data=st.binary(max_size=300))
+def test_reader_on_random_bytes(reader: str, data: bytes) -> None:
+    READERS[reader][0](data)
 
 
+@pytest.mark.parametrize("reader", sorted(READERS))
 @SETTINGS
-@given(_edits(FIXATIONS))
-def test_fixation_reader_on_edited_files(data: bytes) -> None:
-    _check_fixations(data)
-
-
-@SETTINGS
-@given(st.binary(max_size=300))
-def test_published_reader_on_random_bytes(data: bytes) -> None:
-    _check_published(data)
-
-
-@SETTINGS
-@given(_edits(PUBLISHED))
-def test_published_reader_on_edited_files(data: bytes) -> None:
-    _check_published(data)
+@given(data=st.data())
+def test_reader_on_edited_files(reader: str, data: st.DataObject) -> None:
+    check, valid = READERS[reader]
+    check(data.draw(_edits(valid)))
 
 
 def test_the_valid_files_read_whole() -> None:
