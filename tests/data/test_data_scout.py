@@ -13,9 +13,9 @@ from click.testing import CliRunner
 from medirl.cli.main import cli
 from medirl.data.datasets import open_dataset
 from medirl.data.datasets.base import LoadReport
+from medirl.data.datasets.dreyeve import read_gaze_table
 from medirl.data.datasets.scout import (
     BRAKING_ACC,
-    read_scout_gaze,
     read_vehicle_sheet,
     scout_frame_meta,
 )
@@ -39,7 +39,7 @@ def test_vehicle_sheets_give_tasks_and_speed(scout_sample: Path) -> None:
 def test_scout_gaze_keeps_projected_fixations(scout_sample: Path) -> None:
     report = LoadReport()
     path = scout_sample / "DReyeVE" / "gaze_data" / "01.txt"
-    fixations = read_scout_gaze(path, 7500, "D8", "01", report, 25.0)
+    fixations = read_gaze_table(path, 7500, "D8", "01", report, "scout", 25.0)
     kept = sum(len(v) for v in fixations.values())
     rows = sum(1 for _ in path.open()) - 1
     assert rows == 18069

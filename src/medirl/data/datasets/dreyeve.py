@@ -20,7 +20,7 @@ and counted; frame_gar is clipped to the video's range (counted as a correction)
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -38,8 +38,8 @@ from medirl.data.datasets.base import (
     read_image_rgb,
     read_map_image,
 )
-from medirl.data.datasets.scout import read_scout_gaze, scout_frame_meta
 from medirl.data.datasets.scout import scout_folder as _scout_folder
+from medirl.data.datasets.scout import scout_frame_meta
 from medirl.data.splits import carve_validation
 from medirl.data.types import Fixation, FrameMeta
 
@@ -47,6 +47,7 @@ FPS = 25.0
 FRAMES_PER_RUN = 7500
 DESIGN_FILE = "dr(eye)ve_design.txt"
 GAZE_COLUMNS = ("frame_gar", "X_gar", "Y_gar", "event_type", "loc")
+SCOUT_GAZE_COLUMNS = ("frame_gar", "X_gar", "Y_gar", "event_type")
 
 
 def _read_design(root: Path) -> dict[str, dict[str, str]]:
@@ -81,39 +82,54 @@ def _read_speed(path: Path) -> dict[int, float]:
     return out
 
 
-def read_gaze_table(path: Path, n_frames: int, observer: str, run: str, report: LoadReport) -> dict[int, list[Fixation]]:
-    """Fixations in scene coordinates from a per-run gaze table (see module doc).
+def read_gaze_table(path: Path, n_frames: int, observer: str, run: str, report: LoadReport,
+                    layout: Literal["official", "scout"] = "official", fps: float = FPS) -> dict[int, list[Fixation]]:
+    """Fixations in garmin-video (scene) coordinates from a per-run gaze table.
 
-    Keeps rows with ``event_type == Fixation`` and ``loc == Scene``; X/Y are 1-based (MATLAB)
-    pixel coordinates, so pixel k's centre k becomes k - 0.5 in our 0-based continuous frame.
+    ``official`` (module doc): rows with ``event_type == Fixation`` and ``loc == Scene``;
+    ``frame_gar`` is clipped to the video (counted as a correction). ``scout``: SCOUT's
+    ``gaze_data/<run>.txt`` (:mod:`medirl.data.datasets.scout`), rows with ``event_type`` Fixation
+    whatever their ``loc``; rows outside the video are excluded. Other rows are counted by reason.
+    X/Y are 1-based (MATLAB) pixel coordinates, so pixel k's centre k becomes k - 0.5 in our
+    0-based continuous frame.
     """
+    columns = GAZE_COLUMNS if layout == "official" else SCOUT_GAZE_COLUMNS
     try:
         table = pd.read_csv(path, sep=r"\s+", dtype={"event_type": str, "loc": str})
     except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise format_error(path, f"a space-separated table with header {' '.join(GAZE_COLUMNS)}", str(exc)) from None
-    missing = [c for c in GAZE_COLUMNS if c not in table.columns]
+        raise format_error(path, f"a space-separated table with header {' '.join(columns)}", str(exc)) from None
+    missing = [c for c in columns if c not in table.columns]
     if missing:
-        raise format_error(path, f"columns {' '.join(GAZE_COLUMNS)}", f"header {' '.join(map(str, table.columns))}")
+        raise format_error(path, f"columns {' '.join(columns)}", f"header {' '.join(map(str, table.columns))}")
     frame = pd.to_numeric(table["frame_gar"], errors="coerce").to_numpy(dtype=np.float64)
     x = pd.to_numeric(table["X_gar"], errors="coerce").to_numpy(dtype=np.float64)
     y = pd.to_numeric(table["Y_gar"], errors="coerce").to_numpy(dtype=np.float64)
     event = table["event_type"].fillna("").str.strip().str.lower().to_numpy()
-    loc = table["loc"].fillna("").str.strip().str.lower().to_numpy()
+    finite = np.isfinite(frame) & np.isfinite(x) & np.isfinite(y)
+    checks: list[tuple[str, np.ndarray]] = [("gaze_not_fixation", event != "fixation")]
+    if layout == "official":
+        loc = table["loc"].fillna("").str.strip().str.lower().to_numpy()
+        checks += [("gaze_not_in_scene", loc != "scene"), ("gaze_missing_value", ~finite)]
+    else:
+        checks += [("gaze_not_projected", ~finite)]
     rows = np.arange(len(table)) + 2
     keep = np.ones(len(table), dtype=bool)
-    for reason, bad in (
-        ("gaze_not_fixation", event != "fixation"),
-        ("gaze_not_in_scene", (event == "fixation") & (loc != "scene")),
-        ("gaze_missing_value", (event == "fixation") & (loc == "scene") & ~(np.isfinite(frame) & np.isfinite(x) & np.isfinite(y))),
-    ):
+    for reason, bad in checks:  # in order: each row is counted under its first reason
         report.exclude_many(reason, [f"{run}:{path.name}:{r}" for r in rows[keep & bad]])
         keep &= ~bad
     frames = np.round(frame[keep]).astype(np.int64)
-    clipped = np.clip(frames, 0, n_frames - 1)
-    report.correct("gaze_frame_clipped", int(np.sum(clipped != frames)), f"{run}:{path.name}")
+    xs, ys = x[keep] - 0.5, y[keep] - 0.5
+    if layout == "official":
+        clipped = np.clip(frames, 0, n_frames - 1)
+        report.correct("gaze_frame_clipped", int(np.sum(clipped != frames)), f"{run}:{path.name}")
+        frames = clipped
+    else:
+        inside = (frames >= 0) & (frames < n_frames)
+        report.exclude_many("gaze_frame_outside_video", [f"{run}:{path.name}:{r}" for r in rows[keep][~inside]])
+        frames, xs, ys = frames[inside], xs[inside], ys[inside]
     out: dict[int, list[Fixation]] = {}
-    for f, xx, yy in zip(clipped, x[keep] - 0.5, y[keep] - 0.5, strict=True):
-        out.setdefault(int(f), []).append(Fixation(observer=observer, x=float(xx), y=float(yy), onset=int(f) / FPS))
+    for f, xx, yy in zip(frames, xs, ys, strict=True):
+        out.setdefault(int(f), []).append(Fixation(observer=observer, x=float(xx), y=float(yy), onset=int(f) / fps))
     return out
 
 
@@ -158,7 +174,7 @@ class _RunOpener:
         gaze_path = d / self.gaze_table
         scout_gaze = self.scout / "gaze_data" / f"{run}.txt" if self.scout is not None else None
         if scout_gaze is not None and scout_gaze.is_file():
-            fixations = read_scout_gaze(scout_gaze, n_frames, observer, run, self.report, fps)
+            fixations = read_gaze_table(scout_gaze, n_frames, observer, run, self.report, "scout", fps)
         elif gaze_path.is_file():
             fixations = read_gaze_table(gaze_path, n_frames, observer, run, self.report)
         frame_meta: dict[int, dict[str, Any]]

@@ -21,8 +21,10 @@ engine braking (about -0.5). On the real sample (``../shared/data/scout-annotati
 selects 409 of the 7,500 frames of DR(eye)VE run 01 (-0.5 would select 612, -1.5 133), 20 of them
 inside a lane change, so run 01 has 48 merging-in, 389 braking and 7,063 lane-keeping frames; it
 selects none of BDD-A video 1, whose strongest deceleration is -0.78. Frames get ``task_source:
-annotations`` in their metadata. SCOUT's ``exclude_videos.json`` is not applied (the loader keeps
-every video it can read and reports what it skips).
+annotations`` in their metadata. The gaze table is read by
+:func:`medirl.data.datasets.dreyeve.read_gaze_table` (``layout="scout"``). SCOUT's
+``exclude_videos.json`` is not applied (the loader keeps every video it can read and reports what
+it skips).
 """
 
 from __future__ import annotations
@@ -33,12 +35,10 @@ import numpy as np
 import pandas as pd
 
 from medirl.data.datasets.base import LoadReport, format_error
-from medirl.data.types import Fixation
 
 #: deceleration (m/s^2, negative) from which a frame is braking
 BRAKING_ACC = -1.0
 SHEET_COLUMNS = ("frame", "speed", "lat action", "acc")
-GAZE_COLUMNS = ("frame_gar", "X_gar", "Y_gar", "event_type")
 
 
 def scout_folder(path: str | Path | None) -> Path | None:
@@ -98,38 +98,4 @@ def scout_frame_meta(folder: Path, video: str, n_frames: int, first_frame: int,
         if np.isfinite(rec.speed_kmh):
             meta["speed_kmh"] = float(rec.speed_kmh)
         out[int(rec.frame)] = meta
-    return out
-
-
-def read_scout_gaze(path: Path, n_frames: int, observer: str, run: str, report: LoadReport,
-                    fps: float) -> dict[int, list[Fixation]]:
-    """DR(eye)VE fixations in garmin-video pixels from SCOUT's ``gaze_data/<run>.txt``.
-
-    Keeps rows with ``event_type`` Fixation and finite ``frame_gar``, ``X_gar``, ``Y_gar``; the
-    others are counted by reason. X/Y are taken as 1-based pixel coordinates, like the official
-    release's gaze tables (pixel k's centre is k - 0.5 here).
-    """
-    try:
-        table = pd.read_csv(path, sep=r"\s+", dtype={"event_type": str})
-    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise format_error(path, f"a space-separated table with header {' '.join(GAZE_COLUMNS)} ...", str(exc)) from None
-    missing = [c for c in GAZE_COLUMNS if c not in table.columns]
-    if missing:
-        raise format_error(path, f"columns {' '.join(GAZE_COLUMNS)}", f"header {' '.join(map(str, table.columns))}")
-    frame = pd.to_numeric(table["frame_gar"], errors="coerce").to_numpy(dtype=np.float64)
-    x = pd.to_numeric(table["X_gar"], errors="coerce").to_numpy(dtype=np.float64)
-    y = pd.to_numeric(table["Y_gar"], errors="coerce").to_numpy(dtype=np.float64)
-    event = table["event_type"].fillna("").str.strip().str.lower().to_numpy()
-    rows = np.arange(len(table)) + 2
-    keep = np.ones(len(table), dtype=bool)
-    for reason, bad in (("gaze_not_fixation", event != "fixation"),
-                        ("gaze_not_projected", ~(np.isfinite(frame) & np.isfinite(x) & np.isfinite(y)))):
-        report.exclude_many(reason, [f"{run}:{path.name}:{r}" for r in rows[keep & bad]])
-        keep &= ~bad
-    frames = np.round(frame[keep]).astype(np.int64)
-    inside = (frames >= 0) & (frames < n_frames)
-    report.exclude_many("gaze_frame_outside_video", [f"{run}:{path.name}:{r}" for r in rows[keep][~inside]])
-    out: dict[int, list[Fixation]] = {}
-    for f, xx, yy in zip(frames[inside], x[keep][inside] - 0.5, y[keep][inside] - 0.5, strict=True):
-        out.setdefault(int(f), []).append(Fixation(observer=observer, x=float(xx), y=float(yy), onset=int(f) / fps))
     return out
