@@ -23,7 +23,11 @@ REPO = Path(__file__).resolve().parents[1]
 BEFORE = ["medirl.data.map_source=fixations", "medirl.maps.sequence_length=1", "medirl.train.epochs=12",
           "medirl.train.sampling=all", "medirl.train.batch_sequences=8", "medirl.train.schedule.lr_start=0.001",
           "medirl.train.schedule.lr_peak=0.001", "medirl.train.schedule.warmup_epochs=0",
-          "medirl.train.schedule.decay_factor=1.0", "medirl.train.losses=[visitation]"]
+          "medirl.train.schedule.decay_factor=1.0", "medirl.train.losses=[visitation]",
+          # the predictor's default then (1 since revision 0196fe2); row 3 sets 1
+          "medirl.predict.fixations_per_frame=3",
+          # the rows were measured with the backbone on eager torch (ONNX Runtime is the default since e5c0ad1)
+          "medirl.perception.runtime=torch"]
 HEAD288 = ["medirl.perception.input_height=288", "medirl.perception.input_width=512",
            "medirl.perception.backbone_layer=head", "medirl.perception.x_channels=64"]
 #: (label, sets added to the previous kept row, kept): a row that is not kept is a probe off the path

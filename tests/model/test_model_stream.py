@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,18 +19,15 @@ from medirl.model.predict import FramePrediction, map_shape, overlay_inputs
 from medirl.model.stream import BackgroundWriter, FrameReader, resolve_map_size
 
 
-def _frames(n: int, delay: float = 0.0):
+def _frames(n: int):
     for i in range(n):
-        if delay:
-            time.sleep(delay)
         yield Frame("v", i, i / 10.0, np.full((4, 6, 3), i, np.uint8), [])
 
 
-def _drain(reader: FrameReader, pause: float = 0.0) -> list[int]:
+def _drain(reader: FrameReader) -> list[int]:
     got = []
     while (item := reader.get()) is not None:
         got.append(item[0].index)
-        time.sleep(pause)
     reader.close()
     return got
 
@@ -51,13 +47,15 @@ def test_reader_keeps_every_frame_in_order_and_raises_the_sources_error():
 
 
 def test_live_reader_drops_to_the_newest_frame_and_counts_what_it_skipped():
-    # frames every 2 ms, a consumer that needs 10 ms per frame: it falls behind and skips
-    reader = FrameReader(_frames(60, delay=0.002), drop=True)
-    got = _drain(reader, pause=0.01)
-    assert got == sorted(set(got)) and got[0] == 0
-    assert len(got) + reader.dropped == 60 and reader.dropped > 10
-    # the last frame is never lost: the newest frame wins
-    assert got[-1] == 59
+    # a consumer that takes one frame, then is busy until the source has ended: no timing involved
+    reader = FrameReader(_frames(60), drop=True)
+    first = reader.get()
+    assert first is not None
+    reader._thread.join(timeout=30.0)
+    got = [first[0].index, *_drain(reader)]
+    assert got == sorted(set(got)) and len(got) + reader.dropped == 60
+    # the frames that came while it was busy all but the newest were skipped: the newest frame wins
+    assert got[-1] == 59 and reader.dropped >= 58
 
 
 class _Recorder:

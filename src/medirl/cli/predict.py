@@ -90,11 +90,11 @@ def _live_source(spec: str, size: tuple[int, int] | None, fps: float | None) -> 
     if spec == "-":
         if size is None:
             raise click.UsageError("--video - reads raw RGB24 frames from stdin and needs --stream-size WIDTHxHEIGHT")
-        return FrameSource("stdin", fps, raw_rgb_frames(sys.stdin.buffer, size, fps), None, live=True, kind="live")
+        return FrameSource("stdin", fps, raw_rgb_frames(sys.stdin.buffer, size, fps), None, kind="live")
     target: int | str = int(spec) if spec.isdigit() else spec
     name = f"camera{spec}" if isinstance(target, int) else Path(spec).name
     frames, device_fps = capture_frames(target)
-    return FrameSource(name, fps or device_fps, frames, None, live=True, kind="live")
+    return FrameSource(name, fps or device_fps, frames, None, kind="live")
 
 
 @click.command("predict")

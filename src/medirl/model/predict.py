@@ -10,8 +10,9 @@ For each frame ``t`` of a video (see docs/method.md, "Model"):
    stays ``p_k`` of a rollout from the current cell (normalised to sum 1); the next
    fixation is ``argmax`` (greedy) or a draw (sample) of ``p_k`` times the
    inhibition-of-return weights; the state is foveated there;
-3. the frame's attention map is ``mean_k p_k``, upsampled to the frame (bilinear),
-   smoothed with a Gaussian of one degree (``sigma_px``) and normalised to sum 1.
+3. the frame's attention map is ``mean_k p_k``, upsampled to the frame (bilinear; or to a
+   smaller map size, :func:`map_shape`), smoothed with a Gaussian of one degree
+   (``sigma_px``) and normalised to sum 1.
 
 Only the carried state and the inhibition-of-return memory live across frames, so
 memory is bounded however long the video.
@@ -124,8 +125,8 @@ def frame_map(grid_map: np.ndarray | torch.Tensor, frame_size: tuple[int, int], 
     h, w = frame_size
     g = grid_map.detach().cpu().numpy() if isinstance(grid_map, torch.Tensor) else np.asarray(grid_map)
     g = g.astype(np.float32)
-    scale = min(1.0, WORK_MAX_SIDE / max(h, w))
-    wh, ww = max(1, round(h * scale)), max(1, round(w * scale))
+    scale = _work_scale(frame_size)
+    wh, ww = map_shape(frame_size, "work")
     work = cv2.resize(g, (ww, wh), interpolation=cv2.INTER_LINEAR)
     sigma = sigma_px * scale
     if sigma > 0.0:
@@ -150,8 +151,13 @@ def map_shape(frame_size: tuple[int, int], map_size: str) -> tuple[int, int]:
         return h, w
     if map_size != "work":
         raise ValueError(f"predict.map_size must be 'frame' or 'work' here, got {map_size!r}")
-    scale = min(1.0, WORK_MAX_SIDE / max(h, w))
+    scale = _work_scale(frame_size)
     return max(1, round(h * scale)), max(1, round(w * scale))
+
+
+def _work_scale(frame_size: tuple[int, int]) -> float:
+    """Working resolution / frame resolution: longest side at most :data:`WORK_MAX_SIDE`, never upscaled."""
+    return min(1.0, WORK_MAX_SIDE / max(frame_size))
 
 
 def _batched(stack: FeatureStack) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -29,14 +29,18 @@ from medirl.perception.features import FeatureStack
 
 @dataclass
 class FrameSource:
-    """One video to predict: its frames in order, and whether they arrive live (camera, device, stdin)."""
+    """One video to predict: its frames in order, and what kind of input they come from."""
 
     name: str
     fps: float | None
     frames: Iterator[Frame]
     total: int | None = None  # frame count where known (progress bar)
-    live: bool = False
     kind: str = "video"  # video | frames | dataset | image | live (sets predict.map_size=auto)
+
+    @property
+    def live(self) -> bool:
+        """Frames arrive in real time (camera, device, stdin): encoded one by one, the newest wins."""
+        return self.kind == "live"
 
 
 @dataclass
