@@ -7,8 +7,8 @@ source "$ROOT/scripts/bootstrap.sh"
 cd "$ROOT"
 echo "== ruff"
 ruff check .
-echo "== mypy (src/medirl/irl, src/medirl/eval, src/medirl/model, src/medirl/training)"
-mypy src/medirl/irl src/medirl/eval src/medirl/model src/medirl/training
+echo "== mypy (src/medirl/core, src/medirl/irl, src/medirl/eval, src/medirl/model, src/medirl/training, src/medirl/data/events.py)"
+mypy src/medirl/core src/medirl/irl src/medirl/eval src/medirl/model src/medirl/training src/medirl/data/events.py
 # The report's browser test (tests/experiments) needs Debian's chromium; install it where we can
 # (root with apt-get, e.g. CI), else that test skips with its reason.
 if ! command -v chromium >/dev/null && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then

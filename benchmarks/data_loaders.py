@@ -21,7 +21,7 @@ import numpy as np
 
 from medirl.config.root import load_config
 from medirl.data.datasets import open_dataset
-from medirl.data.prepare import prepare_dataset
+from medirl.preparation.prepare import prepare_dataset
 
 H, W = 144, 256
 

@@ -91,8 +91,8 @@ def main() -> None:
     videos = [pseudo_video(p, args.frames) for p in photos]
     n_frames = sum(len(v) for v in videos)
     if args.preset:
-        from medirl.config.presets import preset_path
         from medirl.config.root import load_config
+        from medirl.data.presets import preset_path
 
         cfg = load_config([preset_path(args.preset)]).perception
     else:
@@ -153,7 +153,7 @@ def main() -> None:
 
     # 4. cache: write these videos, read a training batch of 20 sequences x 6 frames
     with tempfile.TemporaryDirectory() as tmp:
-        from medirl.data.types import Frame, FrameMeta, Video
+        from medirl.core.types import Frame, FrameMeta, Video
 
         class _Frames(Video):
             def __init__(self, name: str, frames: list[np.ndarray]) -> None:

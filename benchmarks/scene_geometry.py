@@ -16,16 +16,16 @@ import time
 
 import numpy as np
 
+from medirl.core.grid import paint_boxes, pool_to_grid
+from medirl.core.tasks import TASKS, f_task
 from medirl.data.synthetic.config import SyntheticConfig
 from medirl.data.synthetic.generate import render_video
-from medirl.data.types import TASKS
 from medirl.perception.brake_lights import BrakeLightDetector
 from medirl.perception.depth import depth_map
 from medirl.perception.detections import Detections
-from medirl.perception.grid import paint_boxes, pool_to_grid
 from medirl.perception.lanes import LaneTracker, lane_mask
 from medirl.perception.lead import select_lead_vehicle
-from medirl.perception.task import f_task, signal_present
+from medirl.perception.task import signal_present
 
 GRID = (12, 15)
 

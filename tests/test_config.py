@@ -9,9 +9,9 @@ import pytest
 from click.testing import CliRunner
 
 from medirl.cli.main import cli
-from medirl.config.base import ConfigError, parse_override, unaliased
 from medirl.config.root import MedirlConfig, load_config
 from medirl.config.runs import create_run_dir
+from medirl.core.config import ConfigError, parse_override, unaliased
 
 REPO = Path(__file__).resolve().parents[1]
 

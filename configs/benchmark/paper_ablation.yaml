@@ -5,6 +5,9 @@
 # (configs/published/baee2021.csv) beside ours.
 # Needs your copies: $MEDIRL_BDDA_ROOT, $MEDIRL_EYECAR_ROOT with $MEDIRL_EYECAR_FRAMES (or --root LABEL=PATH).
 #   medirl ablate --config configs/benchmark/paper_ablation.yaml --out runs/paper_ablation [--seeds 3] [--dry-run]
+# The paper selects events before splitting (docs/data.md, "Events before splitting"). To do the same, add
+# to a dataset line: events: {select: full_stops} (DR(eye)VE, BDD-A: from their speed or scout_annotations),
+# or events: {select: rear_end, categories: [...]} (DADA-2000: its rear-end categories, from its own table).
 name: paper_ablation
 description: "Baee et al. 2021, supplementary ablation: trained on BDD-A, tested on BDD-A and EyeCar"
 published: ../published/baee2021.csv

@@ -5,6 +5,9 @@
 # encoder's f_task(lane change, traffic signal) (column task_source of frames.csv; the table notes count them).
 # Needs your copies: $MEDIRL_BDDA_ROOT, $MEDIRL_DREYEVE_ROOT, $MEDIRL_DADA2000_ROOT (or --root LABEL=PATH).
 #   medirl benchmark --config configs/benchmark/paper_table2.yaml --out runs/paper_table2 [--dry-run]
+# The paper selects events before splitting (docs/data.md, "Events before splitting"). To do the same, add
+# to a dataset line: events: {select: full_stops} (DR(eye)VE, BDD-A: from their speed or scout_annotations),
+# or events: {select: rear_end, categories: [...]} (DADA-2000: its rear-end categories, from its own table).
 name: paper_table2
 description: "Baee et al. 2021, Table 2: trained on BDD-A, tested on DR(eye)VE, BDD-A and DADA-2000 per driving task"
 published: ../published/baee2021.csv

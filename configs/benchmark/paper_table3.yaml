@@ -5,6 +5,9 @@
 # Needs your copies: $MEDIRL_DREYEVE_ROOT, $MEDIRL_BDDA_ROOT, $MEDIRL_DADA2000_ROOT, $MEDIRL_EYECAR_ROOT with
 # $MEDIRL_EYECAR_FRAMES (or --root LABEL=PATH).
 #   medirl benchmark --config configs/benchmark/paper_table3.yaml --out runs/paper_table3 [--dry-run]
+# The paper selects events before splitting (docs/data.md, "Events before splitting"). To do the same, add
+# to a dataset line: events: {select: full_stops} (DR(eye)VE, BDD-A: from their speed or scout_annotations),
+# or events: {select: rear_end, categories: [...]} (DADA-2000: its rear-end categories, from its own table).
 name: paper_table3
 description: "Baee et al. 2021, Table 3: trained on DR(eye)VE, BDD-A or DADA-2000, tested on EyeCar per driving task"
 published: ../published/baee2021.csv

@@ -98,7 +98,7 @@ def test_bdda_prepare_uses_the_cropped_maps(bdda_root: Path, tmp_path: Path) -> 
     import csv
 
     from medirl.config.root import load_config
-    from medirl.data.prepare import prepare_dataset, resize_map
+    from medirl.preparation.prepare import prepare_dataset, resize_map
 
     cfg = load_config(overrides=["data.map_size=[36,64]"])
     ds = open_dataset("bdda", bdda_root)

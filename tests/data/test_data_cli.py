@@ -15,7 +15,7 @@ from data_helpers import write_image
 from medirl.cli.main import cli
 from medirl.config.root import load_config
 from medirl.data.datasets import open_dataset
-from medirl.data.prepare import prepare_dataset
+from medirl.preparation.prepare import prepare_dataset
 
 H, W = 32, 48
 A, B = (10.0, 10.0), (40.0, 25.0)  # 33 px apart: with sigma 2 px their maps do not overlap

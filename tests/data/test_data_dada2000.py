@@ -122,3 +122,16 @@ def test_dada_xlsx_sheet_reads_like_the_csv(dada_root: Path, monkeypatch: pytest
     monkeypatch.setattr(dada2000.importlib.util, "find_spec", lambda n, *a: None if n == "openpyxl" else real(n, *a))
     with pytest.raises(DatasetFormatError, match="openpyxl"):
         open_dataset("dada2000", dada_root)
+
+
+def test_rear_end_events_keep_the_listed_categories(dada_root: Path) -> None:
+    from medirl.data.config import EventsConfig
+    from medirl.data.events import select_events
+
+    events = select_events(open_dataset("dada2000", dada_root), EventsConfig(select="rear_end", categories=[12]))
+    # the whole clip of category 12 is the event; category 1's two clips are counted as excluded
+    assert events.video_names() == ["12_007@000000-000003"]
+    assert events.report.excluded["event_other_accident_category"] == {"1_001", "1_002"}
+    clip = events.video("12_007@000000-000003")
+    assert len(clip) == 3 and clip.meta.extra["category"] == 12 and clip.meta.task is None
+    assert events.split_of("12_007@000000-000003") == "train"  # one event of unknown task: 70/10/20 of 1 is 1/0/0

@@ -160,7 +160,7 @@ def test_dreyeve_malformed_tables_are_named(dreyeve_root: Path) -> None:
 
 
 def test_dreyeve_stats_count_blank_maps(dreyeve_root: Path) -> None:
-    from medirl.data.inspect import dataset_stats
+    from medirl.preparation.inspect import dataset_stats
 
     ds = open_dataset("dreyeve", dreyeve_root, val_fraction=0.0)
     quick = dataset_stats(ds)

@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from medirl.core.tasks import TASKS
 from medirl.data.splits import (
     assign_fractions,
     carve_validation,
@@ -14,7 +15,6 @@ from medirl.data.splits import (
     resolve_splits,
     split_counts,
 )
-from medirl.data.types import TASKS
 
 
 def test_split_counts_values() -> None:

@@ -16,7 +16,7 @@ from experiments_fixtures import (
 )
 
 from medirl.cli.main import cli as main
-from medirl.config.base import ConfigError
+from medirl.core.config import ConfigError
 from medirl.experiments.config import load_benchmark_config
 
 REPO = Path(__file__).resolve().parents[2]

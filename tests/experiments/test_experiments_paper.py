@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -149,3 +150,25 @@ def test_scout_annotations_fill_all_three_task_columns(tmp_path: Path, monkeypat
         cell = table.cells[("medirl", task, "CC")]
         assert cell.n_frames == n and cell.mean == cell.mean  # a value, not NaN
     assert any("extra annotations' signals" in n for n in table.notes), table.notes
+
+
+def test_a_benchmark_dataset_with_events_scores_the_event_clips_per_task(tmp_path: Path) -> None:
+    """The paper's event selection in a benchmark: ``events`` on a dataset spec, scored per task of the clips."""
+    sys.path.insert(0, str(REPO / "tests" / "data"))
+    from data_helpers import write_stops_dataset  # the generic dataset whose videos brake to a stop
+
+    root = write_stops_dataset(tmp_path)
+    spec = f"{{name: generic, label: stops, root: {root}, events: {{select: full_stops}}}}"
+    config = tmp_path / "events.yaml"
+    config.write_text(f"name: events\ntrain:\n  - {spec}\ntest:\n  - {spec}\nmodels:\n  - {{name: mean_map, kind: baseline}}\n"
+                      "metrics: [CC]\ngroup_by: [task]\nframes: all\n")
+    out = tmp_path / "out"
+    plan = _plan(["benchmark", "--config", str(config), "--out", str(out)])
+    # 9 events (6 braking, 3 lane keeping) split 70/10/20 within each task: 4+2 / 1+0 / 1+1
+    assert plan["datasets"]["stops"]["splits"] == {"train": 6, "val": 1, "test": 2}
+    result = CliRunner().invoke(main, ["benchmark", "--config", str(config), "--out", str(out), "--no-progress",
+                                       "--set", "medirl.data.map_size=[16,24]"])
+    assert result.exit_code == 0, result.output
+    frames = pd.read_csv(out / "stops" / "frames.csv")
+    assert frames["video"].str.fullmatch(r"v\d\d@000010-000040").all() and set(frames["task"]) == {"braking", "lane_keeping"}
+    assert frames.groupby("video").size().max() <= 30

@@ -9,7 +9,6 @@ import pytest
 
 from medirl.config.root import load_config
 from medirl.data.datasets import open_dataset
-from medirl.data.prepare import prepare_dataset
 from medirl.data.synthetic import SyntheticConfig, generate_dataset
 from medirl.eval import metrics as M
 from medirl.experiments.split_scoring import (
@@ -20,6 +19,7 @@ from medirl.experiments.split_scoring import (
     exclude_irrelevant,
     read_prepared_split,
 )
+from medirl.preparation.prepare import prepare_dataset
 
 
 @pytest.fixture(scope="module")

@@ -219,7 +219,7 @@ ERROR_CASES = [
 
 @pytest.mark.parametrize("case", ERROR_CASES + LOADER_CASES, ids=[c.id for c in ERROR_CASES + LOADER_CASES])
 def test_malformed_input_is_an_error_naming_it(case: Case, tmp_path: Path) -> None:
-    from medirl.config.base import ConfigError
+    from medirl.core.config import ConfigError
 
     with pytest.raises((DatasetFormatError, ValueError, OSError, ConfigError)) as info:
         case.run(tmp_path)

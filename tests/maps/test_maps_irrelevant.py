@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from medirl.data.types import Fixation
+from medirl.core.types import Fixation
 from medirl.gaze import PreprocessReport
 from medirl.maps import LabelledRegions, exclude_irrelevant_sequences
 

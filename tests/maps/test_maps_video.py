@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from medirl.data.types import Fixation, Frame, FrameMeta, Video
+from medirl.core.types import Fixation, Frame, FrameMeta, Video
 from medirl.gaze import ScreenGeometry
 from medirl.maps import map_sigma, video_frame_points, video_important_frames
 

@@ -38,7 +38,7 @@ def test_ablation_mask_zeroes_exactly_the_named_groups(model_factory: Callable[.
 
 
 def test_unknown_or_bad_groups_are_errors() -> None:
-    from medirl.config.base import ConfigError, build_config
+    from medirl.core.config import ConfigError, build_config
 
     with pytest.raises(ConfigError, match="unknown feature groups"):
         build_config(ModelConfig, overrides=["disabled_groups=[Q]"])
@@ -90,12 +90,13 @@ def test_attention_falls_back_to_visits_when_the_policy_never_stays(model_factor
     assert att[0, 0, 0] > 0
 
 
-def test_from_root_config_takes_model_irl_and_grid() -> None:
+def test_model_of_root_config_sections() -> None:
     from medirl.config.root import load_config
 
     cfg = load_config(overrides=["irl.horizon=7", "perception.grid_rows=5", "perception.grid_cols=9",
                                  "model.conv_channels=[8,8,4,4]", "model.use_speed=false"])
-    model = MedirlModel.from_config(cfg, 4, {"X": slice(0, 4)})
+    model = MedirlModel(cfg.model, 4, {"X": slice(0, 4)}, grid=(cfg.perception.grid_rows, cfg.perception.grid_cols),
+                        irl=cfg.irl)
     assert model.grid == (5, 9) and model.horizon == 7 and model.discount == 0.98
     assert [c.out_channels for c in model.reward_net.convs] == [8, 8, 4, 4] and model.reward_net.speed_fc is None
     assert model.policy(torch.zeros(2, 45, 7)).shape == (2, 7, 45, 7)

@@ -13,8 +13,8 @@ from click.testing import CliRunner
 from test_model_predict_cli import _checkpoint, _scene
 
 from medirl.cli.main import cli
+from medirl.core.types import Frame
 from medirl.data.datasets.live import raw_rgb_frames
-from medirl.data.types import Frame
 from medirl.model.predict import FramePrediction, map_shape, overlay_inputs
 from medirl.model.stream import BackgroundWriter, FrameReader, resolve_map_size
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from medirl.perception.grid import box_coverage, overlap_weights, paint_boxes, pool_to_grid
+from medirl.core.grid import box_coverage, overlap_weights, paint_boxes, pool_to_grid
 
 
 def brute_pool(img: np.ndarray, n: int, m: int, reduce: str) -> np.ndarray:

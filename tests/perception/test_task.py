@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from medirl.data.types import TASKS
+from medirl.core.tasks import TASKS, f_task
 from medirl.perception.detections import Detections
-from medirl.perception.task import f_task, signal_present
+from medirl.perception.task import signal_present
 
 
 @pytest.mark.parametrize(
@@ -15,8 +15,9 @@ from medirl.perception.task import f_task, signal_present
     [(0, False, "lane_keeping"), (1, False, "merging_in"), (1, True, "merging_in"), (0, True, "braking")],
 )
 def test_f_task_truth_table(c: int, signal: bool, task: str) -> None:
-    assert TASKS[f_task(c, signal)] == task
-    assert TASKS[f_task(np.int64(c), np.bool_(signal))] == task  # type: ignore[arg-type]
+    assert f_task(c, signal) == task and task in TASKS
+    assert f_task(bool(c), signal) == task
+    assert f_task(np.int64(c), np.bool_(signal)) == task  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("c", [2, -1, 0.5])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from medirl.training.config import ScheduleConfig
+from medirl.config.train import ScheduleConfig
 from medirl.training.schedule import learning_rate
 
 

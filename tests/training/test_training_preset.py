@@ -13,8 +13,8 @@ import yaml
 from click.testing import CliRunner
 
 from medirl.cli.main import cli
-from medirl.config.presets import preset_names, preset_path
 from medirl.data.datasets import PRESETS, preset_file
+from medirl.data.presets import preset_names, preset_path
 
 
 def _subset(deng_root: Path, folder: Path, names: list[str]) -> Path:

@@ -26,7 +26,7 @@ def parse_roots(values: tuple[str, ...]) -> dict[str, str]:
 
 def load_benchmark(config_file: Path, overrides: tuple[str, ...]) -> Any:
     """The benchmark config, config errors as clean CLI errors."""
-    from medirl.config.base import ConfigError
+    from medirl.core.config import ConfigError
     from medirl.experiments.config import load_benchmark_config
 
     try:

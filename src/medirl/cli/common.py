@@ -41,8 +41,8 @@ def required_dataset_options(func: F) -> F:
 
 def load_cli_config(config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> Any:
     """Resolve the root config, turning config errors into a clean CLI error."""
-    from medirl.config.base import ConfigError
     from medirl.config.root import load_config
+    from medirl.core.config import ConfigError
 
     try:
         return load_config(config_files, overrides)

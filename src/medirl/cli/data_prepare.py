@@ -30,7 +30,7 @@ def prepare(dataset: str | None, root: Path | None, loader_options: tuple[str, .
     from tqdm import tqdm
 
     from medirl.config.runs import create_run_dir
-    from medirl.data.prepare import prepare_dataset, report_table
+    from medirl.preparation.prepare import prepare_dataset, report_table
 
     config = load_cli_config(config_files, overrides)
     ds = open_from_cli(config, dataset, root, loader_options)

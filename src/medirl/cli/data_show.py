@@ -24,7 +24,7 @@ log = logging.getLogger(__name__)
 def show(dataset: str | None, root: Path | None, loader_options: tuple[str, ...], out: Path, n_frames: int,
          split: str | None, seed: int, config_files: tuple[Path, ...], overrides: tuple[str, ...]) -> None:
     """Draw frames with their fixations (dots) and attention maps (the dataset's, else from the fixations)."""
-    from medirl.data.inspect import show_grid
+    from medirl.preparation.inspect import show_grid
 
     config = load_cli_config(config_files, overrides)
     ds = open_from_cli(config, dataset, root, loader_options)

@@ -25,7 +25,7 @@ def stats(dataset: str | None, root: Path | None, loader_options: tuple[str, ...
     """Print the size of a dataset: videos and frames per split, observers, fixations, tasks, exclusions."""
     from tqdm import tqdm
 
-    from medirl.data.inspect import dataset_stats, stats_table
+    from medirl.preparation.inspect import dataset_stats, stats_table
 
     config = load_cli_config(config_files, overrides)
     ds = open_from_cli(config, dataset, root, loader_options)

@@ -30,8 +30,8 @@ def _parse_point(text: str | None) -> tuple[float, float] | None:
 
 def _file_source(path: Path) -> Any:
     """A video file or a single image as a :class:`~medirl.model.stream.FrameSource`."""
+    from medirl.core.types import Frame
     from medirl.data.datasets.base import VideoFileReader, read_image_rgb
-    from medirl.data.types import Frame
     from medirl.model.stream import FrameSource
 
     if path.suffix.lower() in IMAGE_SUFFIXES:
@@ -52,8 +52,8 @@ def _file_source(path: Path) -> Any:
 
 def _folder_source(folder: Path) -> Any:
     """The images of ``folder`` as the frames of one video named after it (numbered files in number order)."""
+    from medirl.core.types import Frame
     from medirl.data.datasets.base import numbered_files, read_image_rgb
-    from medirl.data.types import Frame
     from medirl.model.stream import FrameSource
 
     numbered = numbered_files(folder, IMAGE_SUFFIXES)

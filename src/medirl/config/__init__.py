@@ -1,5 +1,5 @@
-"""One config system: strict pydantic models loaded from YAML under configs/."""
+"""The root config (every section under one strict model), the training section and run folders.
 
-from medirl.config.base import ConfigError, StrictModel, build_config, dump_yaml
-
-__all__ = ["ConfigError", "StrictModel", "build_config", "dump_yaml"]
+The config base (:mod:`medirl.core.config`) is on the ground floor; this package composes the
+sections of the floors below it, so only training, experiments and the CLI import it.
+"""

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from pydantic import Field
 
-from medirl.config.base import StrictModel, build_config
+from medirl.config.train import TrainConfig
+from medirl.core.config import StrictModel, build_config
 from medirl.data.config import DataConfig
 from medirl.data.synthetic.config import SyntheticConfig
 from medirl.eval.config import EvalConfig
@@ -16,7 +17,6 @@ from medirl.irl.config import IRLConfig
 from medirl.maps.config import MapsConfig
 from medirl.model.config import ModelConfig, PredictConfig
 from medirl.perception.config import PerceptionConfig
-from medirl.training.config import TrainConfig
 
 
 class MedirlConfig(StrictModel):

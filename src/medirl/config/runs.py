@@ -14,7 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from medirl.config.base import dump_yaml
+from medirl.core.config import dump_yaml
 
 _PACKAGES = (
     "medirl", "torch", "torchvision", "numpy", "scipy", "pandas", "opencv-python-headless",

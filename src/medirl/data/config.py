@@ -6,7 +6,22 @@ from typing import Any, Literal
 
 from pydantic import Field
 
-from medirl.config.base import StrictModel
+from medirl.core.config import StrictModel
+
+
+class EventsConfig(StrictModel):
+    """Event selection before splitting (the paper's protocol, :mod:`medirl.data.events`)."""
+
+    select: Literal["none", "full_stops", "rear_end"] = Field(
+        "none", description="'full_stops' (DR(eye)VE, BDD-A: from the speed signal), 'rear_end' (DADA-2000: the "
+        "categories listed in 'categories'), or 'none' = every video"
+    )
+    stopped_kmh: float = Field(1.0, ge=0, description="speed at or below which the car stands (km/h)")
+    moving_kmh: float = Field(15.0, gt=0, description="peak speed the braking must start from (km/h)")
+    min_stop_s: float = Field(1.0, gt=0, description="shortest standstill that is a stop (s)")
+    max_brake_s: float = Field(15.0, gt=0, description="how far before the stop the braking's start is sought (s)")
+    hold_s: float = Field(1.0, gt=0, description="standstill kept in the event after the car stops (s)")
+    categories: list[int] = Field(default_factory=list, description="DADA-2000 categories that are rear-end collisions")
 
 
 class DataConfig(StrictModel):
@@ -25,6 +40,7 @@ class DataConfig(StrictModel):
     options: dict[str, Any] = Field(
         default_factory=dict, description="loader options, e.g. {observers: non_drivers} for deng2016, {frames: DIR} for eyecar"
     )
+    events: EventsConfig = Field(default_factory=EventsConfig, description="event selection before splitting")
     map_size: tuple[int, int] = Field((144, 256), description="(height, width) of the fixation maps written by prepare")
     map_source: Literal["auto", "fixations", "gt"] = Field(
         "auto", description="frame maps from fixations, from the dataset's ground-truth maps, or auto (fixations where a frame has any, else its map)"

@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from medirl.data.types import SPLITS
+from medirl.core.types import SPLITS
 
 PAPER_FRACTIONS: tuple[float, float, float] = (0.7, 0.1, 0.2)
 SPLIT_RULES: tuple[str, ...] = ("paper", "random")

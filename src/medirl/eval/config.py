@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from medirl.config.base import StrictModel
+from medirl.core.config import StrictModel
 
 
 class EvalConfig(StrictModel):

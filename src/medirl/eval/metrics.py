@@ -2,7 +2,7 @@
 
 Notation: ``pred`` is the predicted map P ``[h, w]``, ``gt`` the continuous ground-truth
 map Q ``[H, W]``, ``fixations`` the points F ``[N, 2]`` as (x, y) pixels of Q's frame
-(pixel (i, j) covers [j, j+1) x [i, i+1), see :mod:`medirl.data.types`). Every metric
+(pixel (i, j) covers [j, j+1) x [i, i+1), see :mod:`medirl.core.types`). Every metric
 first resizes P to Q's size with bilinear interpolation (half-pixel centres, no
 anti-aliasing), as the MIT code does with ``imresize``.
 

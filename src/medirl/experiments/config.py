@@ -5,7 +5,7 @@ models (MEDIRL variants to train or existing checkpoints, and the baselines of
 :mod:`medirl.eval.baselines`), the metrics and the grouping of the tables. The ``medirl``
 section is a full :class:`medirl.config.root.MedirlConfig` (the paper's defaults) that
 every MEDIRL variant starts from; a model's ``set`` list overrides it for that variant.
-Unknown keys are errors naming the key and the file (:func:`medirl.config.base.build_config`).
+Unknown keys are errors naming the key and the file (:func:`medirl.core.config.build_config`).
 """
 
 from __future__ import annotations
@@ -17,8 +17,9 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from medirl.config.base import StrictModel, build_config
 from medirl.config.root import MedirlConfig
+from medirl.core.config import StrictModel, build_config
+from medirl.data.config import EventsConfig
 from medirl.data.synthetic.config import SyntheticConfig
 
 #: Metrics a benchmark may tabulate (columns of the per-frame table).
@@ -43,6 +44,9 @@ class DatasetSpec(StrictModel):
     root_env: str | None = Field(None, description="environment variable that, when set, gives the root instead")
     options: dict[str, Any] = Field(default_factory=dict, description="loader options (see docs/data.md)")
     split: Literal["train", "val", "test"] = Field("test", description="split scored when the dataset is a test set")
+    events: EventsConfig | None = Field(
+        None, description="event selection before splitting for this dataset (default: medirl.data.events)"
+    )
     generate: GenerateSpec | None = Field(None, description="synthetic only: generate the data when the root is absent")
 
     @property
@@ -188,8 +192,8 @@ def load_benchmark_config(files: Sequence[Path] = (), overrides: Sequence[str] =
 
     A ``preset`` is merged beneath the ``medirl`` section (the files and overrides win over it).
     """
-    from medirl.config.base import read_yaml, unaliased
-    from medirl.config.presets import preset_path
+    from medirl.core.config import read_yaml, unaliased
+    from medirl.data.presets import preset_path
 
     config = build_config(BenchmarkConfig, files, overrides)
     if config.preset is None:

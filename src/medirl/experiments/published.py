@@ -6,7 +6,7 @@ The file is long format, one value per line::
     dreyeve,MEDIRL,braking,CC,0.xx,"Baee et al. 2021, Table 2"
 
 ``dataset`` is a test dataset label of the benchmark, ``model`` the published model's
-name, ``group`` a driving task (:data:`medirl.data.types.TASKS`) or ``overall``,
+name, ``group`` a driving task (:data:`medirl.core.tasks.TASKS`) or ``overall``,
 ``metric`` one of :data:`medirl.experiments.config.KNOWN_METRICS` (the paper's ``s-AUC``
 is ``sAUC``); ``source`` (optional) says where the number was read. The MEDIRL paper's
 395 values are in ``configs/published/baee2021.csv``; the paper configs
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from medirl.data.types import TASKS
+from medirl.core.tasks import TASKS
 from medirl.experiments.config import KNOWN_METRICS
 from medirl.experiments.tables import OVERALL, Cell, ResultTable
 

@@ -397,7 +397,7 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
 
 def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frames: int = 30) -> Path:
     """Write the HTML report of the benchmark run in ``run_dir`` (its ``benchmark.json``) to ``out``."""
-    from medirl.config.base import build_config
+    from medirl.core.config import build_config
     from medirl.experiments.config import BenchmarkConfig
 
     run_dir = Path(run_dir)

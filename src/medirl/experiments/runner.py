@@ -35,9 +35,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from medirl.config.base import build_config
 from medirl.config.root import MedirlConfig
 from medirl.config.runs import create_run_dir
+from medirl.core.config import build_config
 from medirl.experiments.config import BenchmarkConfig, DatasetSpec, ModelSpec
 from medirl.experiments.published import read_published, with_published
 from medirl.experiments.tables import ResultTable, benchmark_table, cross_dataset_table
@@ -183,6 +183,8 @@ class BenchmarkRunner:
                                 "val_fraction": cv.val_fraction}
         if spec.generate is not None:
             identity["generate"] = spec.generate.model_dump(mode="json")
+        if spec.events is not None:
+            identity["events"] = spec.events.model_dump(mode="json")
         rd = ResolvedDataset(spec, root, identity, generated)
         self._datasets[spec.key] = rd
         return rd
@@ -219,7 +221,10 @@ class BenchmarkRunner:
             raise FileNotFoundError(f"dataset {rd.spec.key!r} ({rd.spec.name}): root folder {rd.root} does not exist"
                                     + (f" (set ${rd.spec.root_env} or --root {rd.spec.key}=PATH)" if rd.spec.root_env
                                        else f" (--root {rd.spec.key}=PATH)"))
-        rd.dataset = open_configured(self.config.medirl.data, rd.spec.name, rd.root, **options)
+        data = self.config.medirl.data
+        if rd.spec.events is not None:
+            data = data.model_copy(update={"events": rd.spec.events})
+        rd.dataset = open_configured(data, rd.spec.name, rd.root, **options)
         if self.fold is not None:
             from medirl.data.splits import kfold_splits
 
@@ -347,7 +352,7 @@ class BenchmarkRunner:
         return path
 
     def _prepare(self, rd: ResolvedDataset) -> Path:
-        from medirl.data.prepare import prepare_dataset
+        from medirl.preparation.prepare import prepare_dataset
 
         path = self.prepared_dir(rd)
         if (path / DONE).is_file():

@@ -35,12 +35,13 @@ from typing import Any, Literal, Protocol
 import numpy as np
 import pandas as pd
 
-from medirl.data.prepare import scale_points
-from medirl.data.types import TASKS, Dataset
+from medirl.core.tasks import TASKS
+from medirl.core.types import Dataset
 from medirl.eval import metrics as M
 from medirl.eval.config import EvalConfig
 from medirl.eval.evaluate import NegativePool
 from medirl.eval.io import FixationTable
+from medirl.preparation.prepare import scale_points
 
 log = logging.getLogger(__name__)
 
@@ -409,7 +410,7 @@ def evaluate_split(dataset: Dataset, split: PreparedSplit, sources: Sequence[Map
     ``task`` is the dataset's label (``task_source`` ``label``, or what the loader says it came from,
     e.g. ``annotations`` for SCOUT's sheets); where a frame has none and
     ``encoded_tasks(video)`` gives the encoder's per-frame task indices (the paper's
-    ``f_task(c, I_signal)``, :func:`medirl.perception.task.f_task`), that task (``f_task``).
+    ``f_task(c, I_signal)``, :func:`medirl.core.tasks.f_task`), that task (``f_task``).
     """
     cfg = config or EvalConfig()
     names = [s.name for s in sources]

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from medirl.data.types import TASKS
+from medirl.core.tasks import TASKS
 from medirl.eval.aggregate import cluster_bootstrap_ci
 
 #: Metrics where a smaller value is better; every other metric is better when larger.

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from medirl.data.types import Fixation
+from medirl.core.types import Fixation
 from medirl.gaze.config import GazeConfig
 from medirl.gaze.fixations import (
     DetectedFixation,
@@ -228,7 +228,7 @@ class PreprocessResult:
         return sorted({s.stimulus for s in self.sequences})
 
     def frame_fixations(self, stimulus: str, n_frames: int) -> list[list[Fixation]]:
-        """``[n_frames]`` lists of :class:`medirl.data.types.Fixation` of all kept observers."""
+        """``[n_frames]`` lists of :class:`medirl.core.types.Fixation` of all kept observers."""
         out: list[list[Fixation]] = [[] for _ in range(n_frames)]
         for seq in self.sequences:
             if seq.stimulus != stimulus:

@@ -1,7 +1,7 @@
 """Fixation maps: a sum of isotropic Gaussians at the fixations, normalised to sum 1.
 
 Pixel ``(r, c)`` has its centre at ``(c + 0.5, r + 0.5)`` (pixel convention of
-:mod:`medirl.data.types`). The map of points ``p_k = (x_k, y_k)`` with weights ``w_k`` is
+:mod:`medirl.core.types`). The map of points ``p_k = (x_k, y_k)`` with weights ``w_k`` is
 
     F(r, c) = sum_k w_k exp(-((c + .5 - x_k)^2 + (r + .5 - y_k)^2) / (2 sigma^2)),  F /= sum F.
 

@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from medirl.perception.grid import overlap_weights
+from medirl.core.grid import overlap_weights
 
 Outside = Literal["raise", "drop", "clip"]
 

@@ -95,7 +95,7 @@ def exclude_irrelevant_sequences(
     """Drop observers whose fixations fall on irrelevant objects more than ``max_fraction`` of the time.
 
     ``fixations[observer]`` is an ordered list of ``(frame, fixation)`` (anything with
-    ``.x``/``.y``, e.g. :meth:`medirl.data.types.Video.scanpaths`) or ``(frame, x, y)``;
+    ``.x``/``.y``, e.g. :meth:`medirl.core.types.Video.scanpaths`) or ``(frame, x, y)``;
     ``regions[frame]`` that frame's labelled boxes/masks. With ``report`` (whose sequences
     were counted as kept) the exclusions are recorded there (reason ``irrelevant_objects``).
     """

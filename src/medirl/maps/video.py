@@ -1,10 +1,10 @@
-"""Glue between a :class:`medirl.data.types.Video` and the map functions."""
+"""Glue between a :class:`medirl.core.types.Video` and the map functions."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from medirl.data.types import Video
+from medirl.core.types import Video
 from medirl.gaze.geometry import ScreenGeometry
 
 

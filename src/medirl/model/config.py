@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from medirl.config.base import StrictModel
+from medirl.core.config import StrictModel
 
 #: Mirrors :data:`medirl.perception.features.GROUP_NAMES` (a test keeps them equal); a copy so
 #: that loading a config does not import torch.

@@ -11,12 +11,12 @@ training loop (and DistributedDataParallel) calls ``model(O, task, speed)`` and 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import torch
 from torch import nn
 
-from medirl.data.types import TASKS
+from medirl.core.tasks import TASKS
 from medirl.irl import (
     STAY,
     GridMDP,
@@ -30,9 +30,6 @@ from medirl.irl.mdp import ACTIONS
 from medirl.model.config import ModelConfig
 from medirl.model.reward_net import RewardNet
 from medirl.perception.features import group_mask
-
-if TYPE_CHECKING:
-    from medirl.config.root import MedirlConfig
 
 N_TASKS = len(TASKS)
 N_ACTIONS = len(ACTIONS)
@@ -150,12 +147,6 @@ class MedirlModel(GridModel):
         super().__init__(config, feature_channels, groups, grid, irl)
         self.reward_net = self.conv_net(N_ACTIONS)
         self._mdps: dict[tuple[int, int], GridMDP] = {}
-
-    @classmethod
-    def from_config(cls, config: MedirlConfig, feature_channels: int, groups: Mapping[str, slice]) -> MedirlModel:
-        """The model of a root config: its ``model`` and ``irl`` sections and the perception grid."""
-        grid = (config.perception.grid_rows, config.perception.grid_cols)
-        return cls(config.model, feature_channels, groups, grid=grid, irl=config.irl)
 
     @property
     def horizon(self) -> int:

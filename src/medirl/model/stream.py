@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from medirl.data.types import Frame
+from medirl.core.types import Frame
 from medirl.model.predict import FramePrediction, Predictor, map_shape
 from medirl.perception.features import FeatureStack
 

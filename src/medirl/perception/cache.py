@@ -38,7 +38,7 @@ import numpy as np
 import torch
 import zarr
 
-from medirl.data.types import Dataset, Frame, Video
+from medirl.core.types import Dataset, Frame, Video
 from medirl.perception.features import FeatureStack
 
 log = logging.getLogger(__name__)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from medirl.config.base import StrictModel
+from medirl.core.config import StrictModel
 
 
 class LaneConfig(StrictModel):

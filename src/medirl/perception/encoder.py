@@ -36,7 +36,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from medirl.data.types import Frame, Video, task_index
+from medirl.core.grid import paint_boxes, pool_to_grid
+from medirl.core.tasks import f_task, task_index
+from medirl.core.types import Frame, Video
 from medirl.perception.backbones import (
     Backbone,
     DepthNet,
@@ -51,12 +53,11 @@ from medirl.perception.detections import Detections
 from medirl.perception.detectors import Detector, KeyframeTracker, build_detector
 from medirl.perception.features import FeatureStack
 from medirl.perception.foveation import blur_grid, blur_sigma_px, gaussian_blur
-from medirl.perception.grid import paint_boxes, pool_to_grid
 from medirl.perception.lanes import LaneEstimate, LaneTracker, lane_mask
 from medirl.perception.lead import select_lead_vehicle
 from medirl.perception.roi import depth_amplified, paint_instances, ps_roi_pool
 from medirl.perception.runtime import backbone_runtime
-from medirl.perception.task import f_task, signal_present
+from medirl.perception.task import signal_present
 
 #: Fields of :class:`PerceptionConfig` that do not change the features (excluded from the hash).
 # the runtime changes the features only by float32 round-off (tests/perception/test_runtime.py)
@@ -245,7 +246,7 @@ class Encoder:
             lane_change[b] = est.lane_change
             signal[b] = sig
             label = tasks[b] if tasks is not None else None
-            task[b] = task_index(label) if label is not None else f_task(est.lane_change, sig)
+            task[b] = task_index(label if label is not None else f_task(est.lane_change, sig))
             v = speeds[b] if speeds is not None else None
             speed[b] = np.nan if v is None or not math.isfinite(float(v)) else float(v)
             if keep_extras:

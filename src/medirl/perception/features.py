@@ -32,7 +32,7 @@ class FeatureStack:
 
     ``H`` and ``L`` are ``[C, n, m]`` (or ``[B, C, n, m]``) float32: the sharp frame's and
     the peripherally blurred frame's features; ``groups`` maps a group name to its
-    channel slice. ``task`` is an index into :data:`medirl.data.types.TASKS`,
+    channel slice. ``task`` is an index into :data:`medirl.core.tasks.TASKS`,
     ``speed_kmh`` is NaN when unknown.
     """
 

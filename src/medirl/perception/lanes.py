@@ -386,7 +386,7 @@ def lane_mask(estimate: LaneEstimate, shape: tuple[int, int], thickness_px: floa
     out = np.zeros((h, w), dtype=np.float32)
     shift = 4
     for pts in estimate.boundary_points().values():
-        # OpenCV puts pixel centres on integers; ours are at +0.5 (medirl.data.types)
+        # OpenCV puts pixel centres on integers; ours are at +0.5 (medirl.core.types)
         p = np.round((pts * np.array([sx, sy]) - 0.5) * (1 << shift)).astype(np.int64)
         cv2.line(out, (int(p[0, 0]), int(p[0, 1])), (int(p[1, 0]), int(p[1, 1])), 1.0,
                  thickness=max(1, round(thickness_px)), lineType=cv2.LINE_AA, shift=shift)

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torchvision.ops import ps_roi_align
 
-from medirl.perception.grid import box_coverage
+from medirl.core.grid import box_coverage
 
 
 def ps_roi_pool(features: torch.Tensor, boxes: Sequence[np.ndarray], bins: int, stride: float,

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from medirl.config.root import MedirlConfig
-from medirl.data.types import Dataset
+from medirl.core.types import Dataset
 from medirl.maps import cells_of_points, grid_mass
 
 log = logging.getLogger(__name__)
@@ -83,7 +83,7 @@ class TrainingData:
 def run_prepare(config: MedirlConfig, dataset: Dataset, out: Path, videos: Sequence[str],
                 progress: Progress | None = None) -> dict[str, Any]:
     """``medirl data prepare`` of ``videos`` into ``out`` (maps, important frames, samples.csv)."""
-    from medirl.data.prepare import prepare_dataset
+    from medirl.preparation.prepare import prepare_dataset
 
     return prepare_dataset(dataset, out, config.data, config.maps, progress or (lambda it: it), config.gaze, videos)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from medirl.training.config import ScheduleConfig
+from medirl.config.train import ScheduleConfig
 
 
 def learning_rate(epoch: int, schedule: ScheduleConfig) -> float:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from medirl.config.train import TrainConfig
 from medirl.irl import GridMDP, pad_trajectories, saccade_to_actions, trajectory_nll
 from medirl.irl.mdp import STAY
 from medirl.model.medirl import MedirlModel, normalise_stays, stays_matching_loss
@@ -38,7 +39,6 @@ from medirl.model.state import (
 )
 from medirl.perception.cache import FeatureCache
 from medirl.perception.features import FeatureStack
-from medirl.training.config import TrainConfig
 from medirl.training.data import Sample, TrainingData
 
 _KL_EPS = 1e-12

@@ -32,7 +32,7 @@ import torch
 
 from medirl.config.root import MedirlConfig
 from medirl.config.runs import create_run_dir
-from medirl.data.types import Dataset
+from medirl.core.types import Dataset
 from medirl.model.checkpoint import atomic_write_text, save_checkpoint
 from medirl.model.medirl import GridModel, MedirlModel
 from medirl.perception.cache import FeatureCache

@@ -17,13 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from medirl.data.prepare import resize_map
 from medirl.eval import metrics as M
 from medirl.model.config import PredictConfig
 from medirl.model.medirl import GridModel
 from medirl.model.predict import make_predictor
 from medirl.perception.cache import FeatureCache
 from medirl.perception.features import FeatureStack
+from medirl.preparation.prepare import resize_map
 from medirl.training.data import Sample, TrainingData
 
 METRICS: tuple[str, ...] = ("CC", "KLD", "sAUC", "NSS")

@@ -1,6 +1,6 @@
 """Loaders for the published driver-attention datasets, behind one registry.
 
-``open_dataset(name, root, **options)`` returns a :class:`medirl.data.types.Dataset`; every
+``open_dataset(name, root, **options)`` returns a :class:`medirl.core.types.Dataset`; every
 loader is configured by its root folder plus a few options (see docs/data.md):
 
 ========== ====================================================================
@@ -69,7 +69,7 @@ def preset_file(name: str) -> Path | None:
     """The YAML file of dataset ``name``'s training preset, or None where its data needs none."""
     if name not in DATASETS:
         raise ValueError(f"unknown dataset {name!r}; expected one of {', '.join(DATASETS)}")
-    from medirl.config.presets import preset_path
+    from medirl.data.presets import preset_path
 
     preset = PRESETS.get(name)
     return preset_path(preset) if preset is not None else None
@@ -94,6 +94,7 @@ def open_configured(
 
     Loader options are ``data.options`` updated by ``options``; ``data.split_seed``,
     ``data.split_rule`` and (where the loader takes it) ``data.split_fractions`` apply unless given there.
+    With ``data.events.select`` the result is the dataset of the events (:func:`medirl.data.events.select_events`).
     """
     dataset = name or data_cfg.dataset
     where = root if root is not None else data_cfg.root
@@ -105,7 +106,12 @@ def open_configured(
                        ("split_fractions", tuple(data_cfg.split_fractions))):
         if key in accepted:
             merged.setdefault(key, value)
-    return open_dataset(dataset, where, **merged)
+    opened = open_dataset(dataset, where, **merged)
+    if data_cfg.events.select == "none":
+        return opened
+    from medirl.data.events import select_events
+
+    return select_events(opened, data_cfg.events, seed=data_cfg.split_seed, fractions=tuple(data_cfg.split_fractions))
 
 
 __all__ = [

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from medirl.data.types import SPLITS, Dataset, Fixation, Frame, FrameMeta, Video
+from medirl.core.types import SPLITS, Dataset, Fixation, Frame, FrameMeta, Video
 
 log = logging.getLogger(__name__)
 
@@ -443,6 +443,30 @@ class IndexedVideo(Video):
                     self.report.exclude("blank_gt_map", f"{self.name}:{index}")
                     continue
             yield frame
+
+    def clip(self, start: int, stop: int, name: str) -> IndexedVideo:
+        """The frames ``[start, stop)`` as a video of their own, renumbered from 0 (fixation onsets too)."""
+        if not 0 <= start < stop <= self._n:
+            raise IndexError(f"video {self.name!r}: clip [{start}, {stop}) outside [0, {self._n})")
+        shift = start / self.fps
+
+        def moved(fix: Fixation) -> Fixation:
+            return fix if fix.onset is None else replace(fix, onset=fix.onset - shift)
+
+        images, maps = self._images, self._maps
+        scanpaths = None if self._scanpaths is None else {
+            observer: [(i - start, moved(f)) for i, f in path if start <= i < stop]
+            for observer, path in self._scanpaths.items()}
+        return IndexedVideo(
+            name, self.fps, stop - start, replace(self.meta, extra={**self.meta.extra, "clip_of": self.name,
+                                                                      "clip_start": start}),
+            report=self.report,
+            images=None if images is None else (lambda i: images(start + i)),
+            maps=None if maps is None else (lambda i: maps(start + i)),
+            fixations={i - start: [moved(f) for f in fixes] for i, fixes in self._fixations.items() if start <= i < stop},
+            frame_meta={i - start: m for i, m in self._frame_meta.items() if start <= i < stop},
+            scanpaths=scanpaths, has_scanpaths=self._has_scanpaths, skip_blank_maps=self.skip_blank_maps, size=self.size,
+        )
 
     def scanpaths(self) -> dict[str, list[tuple[int, Fixation]]]:
         if not self._has_scanpaths:

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from medirl.core.types import FrameMeta
 from medirl.data.datasets.base import (
     DatasetFormatError,
     IndexedDataset,
@@ -31,7 +32,6 @@ from medirl.data.datasets.base import (
 )
 from medirl.data.datasets.scout import scout_folder, scout_frame_meta
 from medirl.data.datasets.tables import column_as_float, column_as_int, read_table
-from medirl.data.types import FrameMeta
 
 SPLIT_FOLDERS: dict[str, str] = {"training": "train", "validation": "val", "test": "test"}
 CAMERA_FPS = 30.0

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from medirl.core.types import Fixation, FrameMeta
 from medirl.data.datasets.base import (
     DatasetFormatError,
     IndexedDataset,
@@ -40,7 +41,6 @@ from medirl.data.datasets.base import (
     read_image_rgb,
     read_map_image,
 )
-from medirl.data.types import Fixation, FrameMeta
 
 FPS = 30.0
 SPLIT_FILES: dict[str, str] = {"train": "train_file.json", "val": "val_file.json", "test": "test_file.json"}

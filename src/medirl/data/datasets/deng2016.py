@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from medirl.core.types import Fixation, FrameMeta
 from medirl.data.datasets.base import (
     IndexedDataset,
     IndexedVideo,
@@ -26,7 +27,6 @@ from medirl.data.datasets.base import (
     points_from_binary_map,
     read_image_rgb,
 )
-from medirl.data.types import Fixation, FrameMeta
 
 OBSERVER_GROUPS: dict[str, str] = {"drivers": "top-down attention", "non_drivers": "bottom-up attention"}
 IMAGE_SUFFIXES = (".bmp", ".jpg", ".jpeg", ".png")

@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
+from medirl.core.types import Fixation, FrameMeta
 from medirl.data.datasets.base import (
     IndexedDataset,
     IndexedVideo,
@@ -41,7 +42,6 @@ from medirl.data.datasets.base import (
 from medirl.data.datasets.scout import scout_folder as _scout_folder
 from medirl.data.datasets.scout import scout_frame_meta
 from medirl.data.splits import carve_validation
-from medirl.data.types import Fixation, FrameMeta
 
 FPS = 25.0
 FRAMES_PER_RUN = 7500

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from medirl.core.types import Fixation, FrameMeta
 from medirl.data.datasets.base import (
     VIDEO_EXTENSIONS,
     DatasetFormatError,
@@ -39,7 +40,6 @@ from medirl.data.datasets.base import (
     numbered_files,
     read_image_rgb,
 )
-from medirl.data.types import Fixation, FrameMeta
 
 ROWS_PER_SECOND = 15.0
 SCREEN_SIZE = (1920, 1080)  # (width, height) pixels

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from medirl.core.tasks import TASKS
+from medirl.core.types import SPLITS, Fixation, FrameMeta
 from medirl.data.datasets.base import (
     VIDEO_EXTENSIONS,
     DatasetFormatError,
@@ -34,7 +36,6 @@ from medirl.data.datasets.base import (
     read_image_rgb,
 )
 from medirl.data.datasets.tables import cell_text, column_as_float, column_as_int, read_table
-from medirl.data.types import SPLITS, TASKS, Fixation, FrameMeta
 
 log = logging.getLogger(__name__)
 

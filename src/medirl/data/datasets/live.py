@@ -1,6 +1,6 @@
 """Live frames for ``medirl predict --video``: a camera or capture device, or raw RGB24 frames on a stream.
 
-Both yield :class:`~medirl.data.types.Frame` s numbered from 0 with their arrival time in
+Both yield :class:`~medirl.core.types.Frame` s numbered from 0 with their arrival time in
 seconds since the first frame, until the input ends.
 """
 
@@ -12,7 +12,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from medirl.data.types import Frame
+from medirl.core.types import Frame
 
 
 def raw_rgb_frames(stream: BinaryIO, size: tuple[int, int], fps: float | None = None,

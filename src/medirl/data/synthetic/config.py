@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pydantic import Field, field_validator, model_validator
 
-from medirl.config.base import StrictModel
-from medirl.data.types import TASKS
+from medirl.core.config import StrictModel
+from medirl.core.tasks import TASKS
 
 
 class SyntheticConfig(StrictModel):

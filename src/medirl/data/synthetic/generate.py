@@ -29,11 +29,11 @@ from typing import Any
 import cv2
 import numpy as np
 
+from medirl.core.types import SPLITS
 from medirl.data.synthetic.config import SyntheticConfig
 from medirl.data.synthetic.drivers import Driver, SimFixation, make_drivers, simulate_driver
 from medirl.data.synthetic.render import make_style, render_frame
 from medirl.data.synthetic.scene import Scene, build_scene
-from medirl.data.types import SPLITS
 
 log = logging.getLogger(__name__)
 

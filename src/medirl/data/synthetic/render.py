@@ -1,7 +1,7 @@
 """Pixels and exact annotations of a synthetic frame (numpy + OpenCV drawing, no per-pixel loops).
 
 Boxes are integer pixel rectangles ``[x0, y0, x1, y1]`` covering pixels ``x0 <= j < x1``,
-``y0 <= i < y1`` (the half-open convention of :mod:`medirl.data.types`), clipped to the
+``y0 <= i < y1`` (the half-open convention of :mod:`medirl.core.types`), clipped to the
 frame. Lane lines are segments from where the marking enters the image at the bottom
 (or a side edge) to the vanishing point on the horizon, in float pixels.
 """

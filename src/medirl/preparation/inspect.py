@@ -9,8 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from medirl.core.tasks import TASKS
+from medirl.core.types import SPLITS, Dataset, Frame, Video
 from medirl.data.datasets.base import IndexedVideo
-from medirl.data.types import SPLITS, TASKS, Dataset, Frame, Video
 
 
 def _frame_task(video: Video, index: int) -> str | None:

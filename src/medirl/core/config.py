@@ -140,14 +140,14 @@ def build_config(
     """
     tree: dict[str, Any] = dict(base or {})
     sources: dict[str, str] = {}
-    for path in files:
-        data = unaliased(read_yaml(Path(path)))
-        _record_sources(data, str(path), sources)
+    for file in files:
+        data = unaliased(read_yaml(Path(file)))
+        _record_sources(data, str(file), sources)
         tree = deep_merge(tree, data)
     for text in overrides:
-        path, value = parse_override(text)
-        _set_path(tree, path, value)
-        sources[".".join(path)] = f"--set {text}"
+        keys, value = parse_override(text)
+        _set_path(tree, keys, value)
+        sources[".".join(keys)] = f"--set {text}"
     try:
         return model.model_validate(tree)
     except ValidationError as exc:
@@ -156,4 +156,4 @@ def build_config(
 
 def dump_yaml(model: BaseModel) -> str:
     """The fully resolved config as YAML (JSON-compatible values only)."""
-    return yaml.safe_dump(model.model_dump(mode="json"), sort_keys=False)
+    return str(yaml.safe_dump(model.model_dump(mode="json"), sort_keys=False))

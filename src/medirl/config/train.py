@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import Field, field_validator
 
-from medirl.config.base import StrictModel
+from medirl.core.config import StrictModel
 
 LossName = Literal["nll", "visitation"]
 MetricName = Literal["CC", "KLD", "sAUC", "NSS", "loss"]

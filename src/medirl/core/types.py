@@ -14,17 +14,7 @@ from typing import Any
 
 import numpy as np
 
-#: Driving tasks of the paper (Sec. 3.1, f_task), in the index order used for one-hot maps.
-TASKS: tuple[str, ...] = ("lane_keeping", "merging_in", "braking")
 SPLITS: tuple[str, ...] = ("train", "val", "test")
-
-
-def task_index(task: str) -> int:
-    """Index of a driving task name in :data:`TASKS` (error names the bad value)."""
-    try:
-        return TASKS.index(task)
-    except ValueError:
-        raise ValueError(f"unknown driving task {task!r}; expected one of {', '.join(TASKS)}") from None
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 The grid splits an ``H x W`` image into ``n x m`` cells of fractional size
 ``H/n x W/m`` pixels: cell ``(i, j)`` covers ``[i H/n, (i+1) H/n) x [j W/m, (j+1) W/m)``
-in the pixel convention of :mod:`medirl.data.types` (pixel ``(r, c)`` covers
+in the pixel convention of :mod:`medirl.core.types` (pixel ``(r, c)`` covers
 ``[r, r+1) x [c, c+1)``). Sizes need not divide: a pixel on a cell border is
 shared by both cells in proportion to its overlap, so the mean is exact.
 """

@@ -30,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
+from medirl.core.types import SPLITS, Dataset, Fixation, Frame, Video
 from medirl.data.config import DataConfig
 from medirl.data.datasets.base import LoadReport
-from medirl.data.types import SPLITS, Dataset, Fixation, Frame, Video
 from medirl.gaze.config import GazeConfig
 from medirl.maps.config import MapsConfig
 

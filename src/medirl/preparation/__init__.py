@@ -1,0 +1,1 @@
+"""``medirl data prepare`` and ``medirl data stats|show`` as a library, above gaze and maps."""
