@@ -82,3 +82,51 @@ def test_report_renders_in_chromium(report: Path, tiny_run: Path, tmp_path: Path
     keep = Path(__file__).resolve().parents[2] / "runs"
     if keep.is_dir():  # a local run folder (git-ignored) keeps the last screenshot for a look
         shutil.copy(shot, keep / "report_screenshot.png")
+
+
+HOSTILE = '<script>alert("x")</script> & \'q\''
+ESCAPED = "&lt;script&gt;alert(&#34;x&#34;)&lt;/script&gt; &amp; &#39;q&#39;"
+
+
+@pytest.fixture(scope="module")
+def hostile_run(tiny_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run whose benchmark, table, row, note and test names and dataset root hold markup (no frame figures)."""
+    run = tmp_path_factory.mktemp("hostile")
+    shutil.copy(tiny_run / "config.yaml", run / "config.yaml")
+    index = json.loads((tiny_run / "benchmark.json").read_text())
+    test = index["tests"]["synthetic"]
+    table = json.loads(Path(test["tables"]["task"]).read_text())
+    first = table["rows"][0]
+    table.update(title=f"title {HOSTILE}", notes=[f"note {HOSTILE}"], rows=[f"row {HOSTILE}", *table["rows"][1:]])
+    for cell in table["cells"]:
+        cell["row"] = f"row {HOSTILE}" if cell["row"] == first else cell["row"]
+    (run / "task.json").write_text(json.dumps(table))
+    unreadable = {**test, "root": str(run / f"missing {HOSTILE}"), "tables": {"task": str(run / "task.json")}}
+    unreadable.pop("published_table", None)
+    (run / "benchmark.json").write_text(json.dumps({"benchmark": f"bench {HOSTILE}", "description": f"desc {HOSTILE}",
+                                                    "frames": "all", "tests": {f"test {HOSTILE}": unreadable}}))
+    return run
+
+
+def test_report_escapes_untrusted_strings(hostile_run: Path, tmp_path: Path) -> None:
+    page = build_report(hostile_run, tmp_path / "report.html").read_text()
+    assert page.count("<script>") == 1  # the template's own script, none of the names
+    for text in ("bench", "desc", "title", "row", "note", "test"):
+        assert f"{text} {ESCAPED}" in page, text
+    assert f'data-title="title {ESCAPED}"' in page and f'alt="title {ESCAPED}: CC"' in page
+    assert f"missing {ESCAPED} does not exist); no frame figures</p>" in page
+    assert page.count('<table class="results"') == 1
+
+
+def test_report_with_a_user_template(hostile_run: Path, tmp_path: Path) -> None:
+    from click.testing import CliRunner
+
+    from medirl.cli.main import cli
+
+    template = tmp_path / "mine.txt"  # escaped whatever the file is called
+    template.write_text("{{ benchmark }}|{% for s in sections %}{{ s.id }}={{ s.content|length }},{% endfor %}")
+    out = tmp_path / "report.html"
+    result = CliRunner().invoke(cli, ["report", str(hostile_run), "--out", str(out), "--template", str(template)])
+    assert result.exit_code == 0, result.output
+    counts = "tables=1,by-task=5,learning=0,distributions=0,maps=1,scanpaths=0,clips=0,"
+    assert out.read_text() == f"bench {ESCAPED}|{counts}"

@@ -78,6 +78,21 @@ def test_best_per_column_respects_direction() -> None:
     assert "KLD ↓" in md and "CC ↑" in md
 
 
+def test_formatted_values_and_best_flags() -> None:
+    frames = _frames(4)
+    frames = frames[~((frames.model == "mean_map") & (frames.task == "braking"))]  # one empty cell
+    table = benchmark_table(frames, ["CC", "KLD"], n_boot=20)
+    lines = table.formatted(digits=2)
+    columns = [(g, m) for g in table.groups for m in table.metrics]
+    assert len(lines) == len(table.rows) and all(len(line) == len(columns) for line in lines)
+    for row, line in zip(table.rows, lines, strict=True):
+        for (group, metric), (text, best) in zip(columns, line, strict=True):
+            value = table.value(row, group, metric)
+            assert text == (f"{value:.2f}" if math.isfinite(value) else "-")
+            assert best == (row in table.best(group, metric))
+    assert lines[table.rows.index("mean_map")][columns.index(("braking", "CC"))] == ("-", False)
+
+
 def test_outputs_round_trip(tmp_path: Path) -> None:
     table = benchmark_table(_frames(2), ["CC", "KLD", "sAUC"], title="t", n_boot=50)
     paths = table.write(tmp_path, "synthetic")

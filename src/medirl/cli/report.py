@@ -19,8 +19,11 @@ log = logging.getLogger(__name__)
               help="Frames shown per driving task in the map and scanpath figures.")
 @click.option("--clip-frames", default=30, show_default=True, type=click.IntRange(1, 300),
               help="Frames of each overlay clip.")
+@click.option("--template", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="Jinja2 template of the page (default: the packaged "
+                   "src/medirl/resources/templates/report.html.j2; copy it to restyle the report).")
 @user_errors
-def report(run_dir: Path, out: Path, frames_per_group: int, clip_frames: int) -> None:
+def report(run_dir: Path, out: Path, frames_per_group: int, clip_frames: int, template: Path | None) -> None:
     """Write the HTML report of RUN_DIR (an output folder of `medirl benchmark`, `ablate` or `demo`).
 
     One file, viewable offline: the tables, metric-by-task plots, learning curves, fixation
@@ -29,5 +32,5 @@ def report(run_dir: Path, out: Path, frames_per_group: int, clip_frames: int) ->
     """
     from medirl.experiments.report import build_report
 
-    path = build_report(run_dir, out, frames_per_group, clip_frames)
+    path = build_report(run_dir, out, frames_per_group, clip_frames, template)
     click.echo(f"report written to {path} ({path.stat().st_size / 1e6:.1f} MB)")

@@ -13,9 +13,12 @@ in every browser, which the MPEG-4 Part 2 mp4 does not). Sections (``<section id
 ``scanpaths``      MEDIRL's and the humans' scanpaths drawn on the frame
 ``clips``          short overlay clips (heat map and scanpath over the frames)
 
-A small script sets ``data-images`` on ``<body>`` to ``ok`` once every image has loaded
-with a positive natural width (``broken:N`` otherwise) and counts script errors in
-``data-errors``, so a headless browser can check the page (tests/experiments).
+The markup, style and script are the Jinja2 template ``src/medirl/resources/templates/report.html.j2``
+(autoescaped; ``template=`` / ``medirl report --template`` renders a copy of it instead); this
+module prepares what it shows. The template's small script sets ``data-images`` on ``<body>``
+to ``ok`` once every image has loaded with a positive natural width (``broken:N`` otherwise)
+and counts script errors in ``data-errors``, so a headless browser can check the page
+(tests/experiments).
 """
 
 from __future__ import annotations
@@ -23,18 +26,26 @@ from __future__ import annotations
 import base64
 import csv
 import datetime as _dt
-import html
+import functools
 import io
 import json
 import logging
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
+import jinja2
 import numpy as np
 import pandas as pd
 
-from medirl.experiments.tables import OVERALL, ResultTable, group_label, metric_label
+from medirl.experiments.tables import (
+    OVERALL,
+    ResultTable,
+    group_label,
+    metric_heading,
+    metric_label,
+)
 
 log = logging.getLogger(__name__)
 
@@ -44,28 +55,83 @@ SECTIONS: tuple[tuple[str, str], ...] = (
     ("scanpaths", "Scanpaths"), ("clips", "Overlay clips"),
 )
 
-_CSS = """
-body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1200px;color:#222;background:#fff}
-h1{margin-bottom:0}table.results{border-collapse:collapse;margin:1em 0;font-size:13px}
-table.results th,table.results td{border-bottom:1px solid #ccc;padding:3px 7px;text-align:right}
-table.results th[rowspan],table.results tbody th{text-align:left}section{margin-top:2em}
-figure{display:inline-block;margin:0.5em}figcaption{font-size:12px;color:#555}img{max-width:100%}
-.meta{color:#666;font-size:13px}.note{color:#a33;font-size:13px}
-"""
+TEMPLATE = "report.html.j2"  # under src/medirl/resources/templates
 
-_SCRIPT = """
-<script>
-window.addEventListener('error', function () {
-  document.body.dataset.errors = String(Number(document.body.dataset.errors || 0) + 1);
-});
-window.addEventListener('load', function () {
-  var imgs = Array.prototype.slice.call(document.images);
-  var broken = imgs.filter(function (i) { return !(i.complete && i.naturalWidth > 0); }).length;
-  document.body.dataset.imageCount = String(imgs.length);
-  document.body.dataset.images = broken === 0 ? 'ok' : 'broken:' + broken;
-});
-</script>
-"""
+
+@dataclass(frozen=True)
+class Figure:
+    """An image (base64 ``data``) with its caption; also its ``alt`` text."""
+
+    data: str
+    caption: str
+    mime: str = "image/png"
+    kind: ClassVar[str] = "figure"
+
+
+@dataclass(frozen=True)
+class Note:
+    """A remark in a section (what is missing, and why)."""
+
+    text: str
+    kind: ClassVar[str] = "note"
+
+
+@dataclass(frozen=True)
+class TableRow:
+    label: str
+    cells: list[tuple[str, bool]]  # (value as text, best of its column), groups x metrics
+
+
+@dataclass(frozen=True)
+class Table:
+    """A :class:`ResultTable` as the template shows it: headings and formatted values."""
+
+    title: str
+    row_label: str
+    groups: list[str]
+    metrics: list[str]
+    rows: list[TableRow]
+    notes: list[str]
+    kind: ClassVar[str] = "table"
+
+
+Item = Figure | Note | Table
+
+
+@dataclass(frozen=True)
+class Section:
+    id: str
+    title: str
+    content: list[Item]
+
+
+def table_view(table: ResultTable, digits: int = 3) -> Table:
+    """What the report shows of a table: labels, values to ``digits`` decimals, best per column."""
+    return Table(table.title, table.row_label, [group_label(g) for g in table.groups],
+                 [metric_heading(m) for m in table.metrics],
+                 [TableRow(r, cells) for r, cells in zip(table.rows, table.formatted(digits), strict=True)],
+                 list(table.notes))
+
+
+@functools.cache
+def _environment() -> jinja2.Environment:
+    return _new_environment(jinja2.PackageLoader("medirl", "resources/templates"))
+
+
+def _new_environment(loader: jinja2.BaseLoader) -> jinja2.Environment:
+    # every template renders HTML, whatever its file name: escape every value
+    return jinja2.Environment(loader=loader, autoescape=True, trim_blocks=True, lstrip_blocks=True,
+                              keep_trailing_newline=True, undefined=jinja2.StrictUndefined)
+
+
+def load_template(path: Path | None = None) -> jinja2.Template:
+    """The packaged report template, or the one at ``path`` (e.g. a restyled copy of it)."""
+    if path is None:
+        return _environment().get_template(TEMPLATE)
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such report template")
+    return _new_environment(jinja2.FileSystemLoader(path.parent)).get_template(path.name)
 
 
 def _png(fig: Any) -> str:
@@ -75,14 +141,6 @@ def _png(fig: Any) -> str:
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
     plt.close(fig)
     return base64.b64encode(buf.getvalue()).decode()
-
-
-def _img(b64: str, alt: str, mime: str = "image/png") -> str:
-    return f'<img alt="{html.escape(alt)}" src="data:{mime};base64,{b64}">'
-
-
-def _figure(b64: str, caption: str, mime: str = "image/png") -> str:
-    return f"<figure>{_img(b64, caption, mime)}<figcaption>{html.escape(caption)}</figcaption></figure>"
 
 
 def _plt() -> Any:
@@ -255,7 +313,7 @@ def gif_from_video(path: Path, max_frames: int = 30, max_width: int = 320) -> st
 
     cap = cv2.VideoCapture(str(path))
     fps = cap.get(cv2.CAP_PROP_FPS) or 10.0
-    frames = []
+    frames: list[Image.Image] = []
     while len(frames) < max_frames:
         ok, bgr = cap.read()
         if not ok:
@@ -290,11 +348,11 @@ def _choose_frames(frames: pd.DataFrame, model: str, per_group: int, group: str 
 
 
 def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Path, frames_per_group: int,
-                        clip_frames: int) -> dict[str, list[str]]:
+                        clip_frames: int) -> dict[str, list[Item]]:
     from medirl.data.datasets import open_dataset
     from medirl.experiments.split_scoring import baseline_source
 
-    parts: dict[str, list[str]] = {k: [] for k, _ in SECTIONS}
+    parts: dict[str, list[Item]] = {k: [] for k, _ in SECTIONS}
     frames = pd.read_csv(info["frames_csv"])
     prepared = Path(info["prepared"])
     medirl_names = [m.name for m in bench.models if m.kind != "baseline"]
@@ -304,8 +362,7 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
     try:
         ds = open_dataset(info["loader"], info["root"], **info.get("options", {}))
     except (FileNotFoundError, ValueError) as exc:
-        parts["maps"].append(f'<p class="note">{html.escape(name)}: dataset not readable ({html.escape(str(exc))}); '
-                             "no frame figures</p>")
+        parts["maps"].append(Note(f"{name}: dataset not readable ({exc}); no frame figures"))
         return parts
     chosen = _choose_frames(frames, main or baselines[0].name, frames_per_group)
     videos = {v for v, _, _ in chosen} | set(frames["video"].astype(str))
@@ -313,8 +370,8 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
     if not all(ds.video(v).has_scanpaths for v in sorted(videos)[:3]):
         # map-only data (BDD-A, DADA-2000, Deng 2016): fixation order is unknown, so there are
         # no human scanpaths to count or draw
-        parts["distributions"].append(f'<p class="note">{html.escape(name)}: map-only data, fixation order unknown; '
-                                      "no human scanpath statistics</p>")
+        parts["distributions"].append(Note(f"{name}: map-only data, fixation order unknown; "
+                                           "no human scanpath statistics"))
         human = {}
     model_paths = read_scanpaths_model(pred_dir / "fixations.csv") if pred_dir and (pred_dir / "fixations.csv").is_file() else {}
     shape = tuple(np.load(prepared / "mean_map_train.npy").shape)
@@ -349,11 +406,11 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
     h_paths = [_dedupe(np.concatenate(v)) for v in h_seq.values()]
     m_paths = [np.concatenate(v) for v in m_seq.values()]
     if m_counts and not h_counts:
-        parts["distributions"].append(_figure(
+        parts["distributions"].append(Figure(
             distributions_figure([], m_counts, [], m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
             f"{name}: {len(m_counts)} MEDIRL frames (no human scanpaths)"))
     if h_counts and m_counts:
-        parts["distributions"].append(_figure(
+        parts["distributions"].append(Figure(
             distributions_figure(h_counts, m_counts, h_paths, m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
             f"{name}: {len(h_counts)} human (observer, frame) and {len(m_counts)} MEDIRL frames; saccades along "
             f"{len(h_paths)} human and {len(m_paths)} MEDIRL video scanpaths"))
@@ -380,23 +437,27 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
             if out is not None:
                 maps[s.name] = out
         caption = f"{video} frame {index} ({group_label(group)})"
-        parts["maps"].append(_figure(maps_figure(image, np.asarray(gt), maps, caption), caption))
+        parts["maps"].append(Figure(maps_figure(image, np.asarray(gt), maps, caption), caption))
         if (video, index) in human or (video, index) in model_paths:
             fs = image.shape[:2]
             mp = model_paths.get((video, index), np.zeros((0, 2)))
             mp = mp * np.array([fs[1] / shape[1], fs[0] / shape[0]]) if len(mp) else mp
-            parts["scanpaths"].append(_figure(scanpath_figure(image, human.get((video, index), {}), mp, caption),
+            parts["scanpaths"].append(Figure(scanpath_figure(image, human.get((video, index), {}), mp, caption),
                                               f"{caption}: MEDIRL (yellow, red square = first) vs human (white)"))
     if pred_dir is not None:
         for mp4 in sorted(pred_dir.glob("*_overlay.mp4")):
             gif = gif_from_video(mp4, clip_frames)
             if gif is not None:
-                parts["clips"].append(_figure(gif, f"{name}: {mp4.name} (first {clip_frames} frames)", "image/gif"))
+                parts["clips"].append(Figure(gif, f"{name}: {mp4.name} (first {clip_frames} frames)", "image/gif"))
     return parts
 
 
-def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frames: int = 30) -> Path:
-    """Write the HTML report of the benchmark run in ``run_dir`` (its ``benchmark.json``) to ``out``."""
+def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frames: int = 30,
+                 template: Path | None = None) -> Path:
+    """Write the HTML report of the benchmark run in ``run_dir`` (its ``benchmark.json``) to ``out``.
+
+    ``template``: a Jinja2 template to render instead of the packaged ``report.html.j2``.
+    """
     from medirl.config.base import build_config
     from medirl.experiments.config import BenchmarkConfig
 
@@ -404,10 +465,11 @@ def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frame
     index_path = run_dir / "benchmark.json"
     if not index_path.is_file():
         raise FileNotFoundError(f"{run_dir}: no benchmark.json (run `medirl benchmark` or `medirl demo` into it first)")
+    page_template = load_template(template)
     index = json.loads(index_path.read_text())
     bench = build_config(BenchmarkConfig, [run_dir / "config.yaml"])
     git = json.loads((run_dir / "git.json").read_text()) if (run_dir / "git.json").is_file() else {}
-    parts: dict[str, list[str]] = {k: [] for k, _ in SECTIONS}
+    parts: dict[str, list[Item]] = {k: [] for k, _ in SECTIONS}
     table_paths: list[str] = []
     published_paths: set[str] = set()
     for info in index["tests"].values():
@@ -419,36 +481,25 @@ def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frame
     table_paths += list(index.get("extra_tables", {}).values())
     for path in table_paths:
         table = ResultTable.from_json(json.loads(Path(path).read_text()))
-        parts["tables"].append(f"<h3>{html.escape(table.title)}</h3>{table.to_html()}")
-        notes = "".join(f'<p class="note">{html.escape(n)}</p>' for n in table.notes)
-        parts["tables"].append(notes)
+        parts["tables"].append(table_view(table))
         if path in published_paths:  # its own rows already have their figures
             continue
         if table.row_label == "Model" and table.group_by == "task" or table.group_by == index.get("ablation_group"):
             for metric in table.metrics:
-                parts["by-task"].append(_figure(metric_by_group_figure(table, metric), f"{table.title}: {metric}"))
+                parts["by-task"].append(Figure(metric_by_group_figure(table, metric), f"{table.title}: {metric}"))
     for key, path in index.get("runs", {}).items():
         fig = learning_curve_figure(Path(path) / "metrics.csv", key)
         if fig is not None:
-            parts["learning"].append(_figure(fig, f"{key}: {Path(path) / 'metrics.csv'}"))
+            parts["learning"].append(Figure(fig, f"{key}: {Path(path) / 'metrics.csv'}"))
     for name, info in index["tests"].items():
         extra = _test_section_parts(name, info, bench, run_dir, frames_per_group, clip_frames)
         for k, v in extra.items():
             parts[k] += v
-    body = []
-    for sid, title in SECTIONS:
-        content = "".join(parts[sid]) or f'<p class="note">nothing to show for this run ({html.escape(title.lower())})</p>'
-        body.append(f'<section id="{sid}"><h2>{html.escape(title)}</h2>{content}</section>')
-    created = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-    page = (
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
-        f"<title>medirl report: {html.escape(index['benchmark'])}</title><style>{_CSS}</style></head><body>"
-        f"<h1>medirl benchmark: {html.escape(index['benchmark'])}</h1>"
-        f"<p class=\"meta\">{html.escape(index.get('description', ''))}<br>run {html.escape(str(run_dir))}, "
-        f"git {html.escape(str(git.get('revision')))}{' (dirty)' if git.get('dirty') else ''}, report {created}; "
-        f"frames scored: {html.escape(index.get('frames', ''))}</p>"
-        + "".join(body) + _SCRIPT + "</body></html>\n"
-    )
+    page = page_template.render(
+        benchmark=index["benchmark"], description=index.get("description", ""), run_dir=str(run_dir),
+        git_revision=str(git.get("revision")), dirty=bool(git.get("dirty")),
+        created=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"), frames=index.get("frames", ""),
+        sections=[Section(sid, title, parts[sid]) for sid, title in SECTIONS])
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(page)

@@ -106,17 +106,20 @@ class ResultTable:
         Path(path).write_text(json.dumps(self.to_json(), indent=2, allow_nan=False, default=_finite) + "\n")
         return Path(path)
 
-    def _formatted(self, digits: int, bold: str) -> list[list[str]]:
+    def formatted(self, digits: int = 3) -> list[list[tuple[str, bool]]]:
+        """Per row, each (group, metric) value as text (``-`` if missing) and whether it is the column's best."""
         out = []
         for r in self.rows:
             line = []
             for g in self.groups:
                 for m in self.metrics:
                     v = self.value(r, g, m)
-                    text = f"{v:.{digits}f}" if math.isfinite(v) else "-"
-                    line.append(bold.format(text) if r in self.best(g, m) else text)
+                    line.append((f"{v:.{digits}f}" if math.isfinite(v) else "-", r in self.best(g, m)))
             out.append(line)
         return out
+
+    def _formatted(self, digits: int, bold: str) -> list[list[str]]:
+        return [[bold.format(text) if best else text for text, best in line] for line in self.formatted(digits)]
 
     def to_markdown(self, digits: int = 3) -> str:
         """Markdown: a ``group · metric`` header row, best value per column in bold."""
@@ -144,17 +147,6 @@ class ResultTable:
             lines.append(" & ".join([latex_escape(r), *cells]) + " \\\\")
         lines += ["\\bottomrule", "\\end{tabular}"]
         return "\n".join(lines) + "\n"
-
-    def to_html(self, digits: int = 3) -> str:
-        """An HTML ``<table>`` (for the report), best values in ``<b>``."""
-        k = len(self.metrics)
-        top = "".join(f'<th colspan="{k}">{_html(group_label(g))}</th>' for g in self.groups)
-        sub = "".join(f"<th>{_html(metric_label(m))}{_arrow(m)}</th>" for _ in self.groups for m in self.metrics)
-        body = []
-        for r, cells in zip(self.rows, self._formatted(digits, "<b>{}</b>"), strict=True):
-            body.append("<tr><th>" + _html(r) + "</th>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-        return (f'<table class="results" data-title="{_html(self.title)}"><thead><tr><th rowspan="2">'
-                f"{_html(self.row_label)}</th>{top}</tr><tr>{sub}</tr></thead><tbody>{''.join(body)}</tbody></table>")
 
     def write(self, folder: Path, stem: str) -> dict[str, Path]:
         """``stem.csv``, ``stem.json``, ``stem.md`` and ``stem.tex`` under ``folder``."""
@@ -195,6 +187,11 @@ def metric_label(metric: str) -> str:
     return METRIC_LABELS.get(metric, metric)
 
 
+def metric_heading(metric: str) -> str:
+    """A column heading: the metric's label and which way is better (``CC ↑``, ``KLD ↓``)."""
+    return metric_label(metric) + _arrow(metric)
+
+
 def group_label(group: str) -> str:
     return GROUP_LABELS.get(group, group)
 
@@ -205,10 +202,6 @@ _LATEX = {"\\": "\\textbackslash{}", "&": "\\&", "%": "\\%", "$": "\\$", "#": "\
 
 def latex_escape(text: str) -> str:
     return "".join(_LATEX.get(ch, ch) for ch in str(text))
-
-
-def _html(text: str) -> str:
-    return str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
 
 
 # ---------------------------------------------------------------------------- building
