@@ -107,3 +107,42 @@ def write_deng2016(root: Path, n: int = 10) -> dict[str, int]:
         m[rng.integers(10, 38, 12), rng.integers(10, 54, 12)] = 1
         scipy.io.savemat(td / f"{i}.mat", {"fixationPts": m})
     return {}
+
+
+def write_dada2000_from_frames(root: Path, clips: dict[str, list[Path]]) -> None:
+    """DADA-2000 clips ``{"12/007": [frame files]}`` in its layout, every one in the test split.
+
+    Each frame gets a ground-truth blob and one fixation (binary ``.mat``) at the centre of the road.
+    """
+    for clip, files in clips.items():
+        folder = root / clip
+        for n, path in enumerate(files, start=1):
+            image = cv2.imread(str(path))
+            h, w = image.shape[:2]
+            _image(folder / "images" / f"{n:04d}.png", image)
+            gt = np.zeros((h, w), np.uint8)
+            gt[h // 2 - 8: h // 2 + 8, w // 2 - 16 + n % 8: w // 2 + 16 + n % 8] = 255
+            _image(folder / "maps" / f"{n:04d}.png", gt)
+            fix = np.zeros((h, w), np.uint8)
+            fix[h // 2, w // 2 + n % 8] = 1
+            (folder / "fixation" / "maps").mkdir(parents=True, exist_ok=True)
+            scipy.io.savemat(folder / "fixation" / "maps" / f"{n:04d}.mat", {"I": fix})
+    (root / "train_file.json").write_text("[]")
+    (root / "test_file.json").write_text(json.dumps(sorted(clips)))
+
+
+def write_eyecar_from_frames(root: Path, frames: Path, stimuli: dict[str, list[Path]]) -> None:
+    """One participant's iMotions export over ``stimuli`` (15 rows per second, one per frame), with their frames.
+
+    The gaze (screen pixels, full-screen video) holds a fixation for three rows at a time, drifting right.
+    """
+    root.mkdir(parents=True, exist_ok=True)
+    rows, k = [], 1
+    for stim, files in stimuli.items():
+        for r, path in enumerate(files):
+            _image(frames / stim / f"{r:04d}.png", cv2.imread(str(path)))
+            seq = 1 + r // 3
+            rows.append(f'"{k}",{k},"{stim}",3.9,3.96,721.1,723.7,{900 + 12 * (r // 3)},{560 + (r // 3) % 5},{seq},200\n')
+            k += 1
+    rows += [f'"{k + j}",NA,NA,NA,NA,NA,NA,NA,NA,NA,NA\n' for j in range(3)]
+    (root / "ID1Frame.csv").write_text(_EYECAR_HEADER + "".join(rows))

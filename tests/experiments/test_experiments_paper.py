@@ -172,3 +172,45 @@ def test_a_benchmark_dataset_with_events_scores_the_event_clips_per_task(tmp_pat
     frames = pd.read_csv(out / "stops" / "frames.csv")
     assert frames["video"].str.fullmatch(r"v\d\d@000010-000040").all() and set(frames["task"]) == {"braking", "lane_keeping"}
     assert frames.groupby("video").size().max() <= 30
+
+
+@pytest.mark.slow
+def test_f_task_fills_all_three_task_columns_on_dada2000_and_eyecar(tmp_path: Path) -> None:
+    """A real encode, train and score where the data has no task labels: every task is the encoder's f_task.
+
+    The frames are the synthetic world's (a lane-keeping, a merging-in and a braking drive, whose lane
+    change and traffic light the encoder sees), written in DADA-2000's and EyeCar's layouts.
+    """
+    from experiments_fixtures import write_dada2000_from_frames, write_eyecar_from_frames
+
+    from medirl.data.synthetic.config import SyntheticConfig
+    from medirl.data.synthetic.generate import generate_dataset
+
+    synth = generate_dataset(tmp_path / "synthetic", 3, seed=0, config=SyntheticConfig(duration_s=(3.0, 3.0)))
+    drives = {f"synth_{i:05d}": sorted((synth / "videos" / f"synth_{i:05d}").glob("*.png")) for i in range(3)}
+    assert [len(f) for f in drives.values()] == [45, 45, 45]
+    write_dada2000_from_frames(tmp_path / "dada2000", {f"{c}/00{i}": files for i, (c, files)
+                                                       in enumerate(zip(("1", "5", "12"), drives.values(), strict=True))})
+    stimuli = dict(zip(("Day_Sunny_High_1", "Day_Sunny_Town_2", "Day_Rain_High_3"), drives.values(), strict=True))
+    write_eyecar_from_frames(tmp_path / "eyecar", tmp_path / "eyecar_frames", stimuli)
+    config = tmp_path / "three_tasks.yaml"
+    config.write_text(
+        f"name: three_tasks\ntrain:\n  - {{name: synthetic, root: {synth}}}\ntest:\n"
+        f"  - {{name: dada2000, root: {tmp_path / 'dada2000'}, split: test}}\n"
+        f"  - {{name: eyecar, root: {tmp_path / 'eyecar'}, split: test, options: {{frames: {tmp_path / 'eyecar_frames'}, "
+        "split_fractions: [0, 0, 1]}}\n"
+        "models:\n  - {name: medirl, kind: medirl}\n  - {name: mean_map, kind: baseline}\n"
+        "metrics: [CC]\ngroup_by: [task]\nframes: all\n")
+    out = tmp_path / "run"
+    sets = ["medirl.train.epochs=1", "medirl.train.batch_sequences=2", "medirl.train.sampling=all",
+            "medirl.maps.sequence_length=2", "medirl.eval.bootstrap_samples=20", "write_predictions=false"]
+    result = CliRunner().invoke(main, ["benchmark", "--config", str(config), "--out", str(out), "--no-progress",
+                                       *[a for s in sets for a in ("--set", s)]])
+    assert result.exit_code == 0, result.output
+    for dataset in ("dada2000", "eyecar"):
+        frames = pd.read_csv(out / dataset / "frames.csv")
+        assert set(frames["task_source"]) == {"f_task"}, dataset
+        table = ResultTable.from_json(json.loads((out / "tables" / f"{dataset}_task.json").read_text()))
+        for task in ("lane_keeping", "merging_in", "braking"):
+            cell = table.cells[("medirl", task, "CC")]
+            assert cell.n_frames > 0 and cell.mean == cell.mean, (dataset, task)  # a value, not NaN

@@ -273,6 +273,7 @@ def open_eyecar(
     distance_mm: float = DISTANCE_MM,
     split_seed: int = 0,
     split_rule: str = "paper",
+    split_fractions: tuple[float, float, float] = (0.7, 0.1, 0.2),
 ) -> IndexedDataset:
     """Open the EyeCar exports at ``root``.
 
@@ -280,7 +281,8 @@ def open_eyecar(
     pixels and are 1920x1080 screen-sized). ``fps``: frame rate of image folders. ``video_rect``:
     where the video sat on the screen, ``(x, y, width, height)`` in screen px (default: full screen).
     ``screen_mm``/``distance_mm``: the viewing geometry used when fixations are re-detected from the
-    raw gaze (``dataset.gaze_source``; assumed values, see :data:`SCREEN_MM`).
+    raw gaze (``dataset.gaze_source``; assumed values, see :data:`SCREEN_MM`). No published split:
+    ``split_fractions`` (default 70/10/20) of the stimuli by the paper's rule, seeded.
     """
     root = Path(root)
     if not root.is_dir():
@@ -295,6 +297,7 @@ def open_eyecar(
     entries = [VideoEntry(name=s, open=_StimulusOpener(parts, s)) for s in parts.rows]
     ds = IndexedDataset(
         "eyecar", root, entries, report, split_seed=split_seed, split_rule=split_rule,
+        split_fractions=tuple(split_fractions),  # type: ignore[arg-type]
         options={"frames": str(frames_dir) if frames_dir else None, "fps": fps, "screen": list(screen)},
     )
     ds.gaze_source = EyeCarGaze(parts, (float(screen_mm[0]), float(screen_mm[1])), float(distance_mm))
