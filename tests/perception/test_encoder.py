@@ -85,6 +85,34 @@ def test_batching_and_reset_do_not_change_features(encoder):
     torch.testing.assert_close(again.H, whole.H)
 
 
+def test_keyframes_detected_ahead_give_the_same_features(deng_root):
+    """``detect_ahead`` (a reader thread's detector run) in place of the encoder's own keyframe detections."""
+    import cv2
+
+    photo = cv2.cvtColor(cv2.imread(str(deng_root / "traffic_images" / "1.jpg")), cv2.COLOR_BGR2RGB)
+    h, w = photo.shape[:2]
+    # a drive forward: crops zooming in 2 % per frame, 9 frames = keyframes 0, 4 and 8 at interval 4
+    frames = [cv2.resize(photo[int(h * 0.01 * t):h - int(h * 0.01 * t), int(w * 0.01 * t):w - int(w * 0.01 * t)],
+                         (512, 288), interpolation=cv2.INTER_AREA) for t in range(9)]
+    enc = Encoder(PerceptionConfig(batch_size=4))
+    enc.reset()
+    own = [enc.encode_images(frames[i:i + 3], keep_extras=True) for i in range(0, 9, 3)]
+    ahead = [enc.detect_ahead(i, f) for i, f in enumerate(frames)]
+    assert [d is not None for d in ahead] == [i % 4 == 0 for i in range(9)] and len(ahead[0]) > 0  # the photo has cars
+    calls = []
+    detect = enc.detector.detect
+    enc.detector.detect = lambda images, shape: calls.append(len(images)) or detect(images, shape)  # type: ignore[method-assign]
+    enc.reset()
+    given = [enc.encode_images(frames[i:i + 3], keep_extras=True, detected=ahead[i:i + 3]) for i in range(0, 9, 3)]
+    assert calls == []  # every keyframe's detections came from ahead
+    for a, b in zip(own, given, strict=True):
+        assert torch.equal(a.H, b.H) and torch.equal(a.L, b.L) and torch.equal(a.task, b.task)
+    enc.reset()
+    partial = [None if i == 4 else d for i, d in enumerate(ahead)]  # a keyframe without them is detected here
+    enc.encode_images(frames[:6], detected=partial[:6])
+    assert calls == [1]
+
+
 def test_without_peripheral_blur_one_backbone_pass_gives_both_maps(monkeypatch):
     enc = Encoder(PerceptionConfig(batch_size=4, blur_factor=0.0))
     calls = []

@@ -329,17 +329,24 @@ class KeyframeTracker:
     def is_keyframe(self, t: int) -> bool:
         return t % self.interval == 0
 
-    def update_batch(self, raw: Sequence[np.ndarray], model_rgb: Sequence[np.ndarray]) -> list[Detections]:
+    def update_batch(self, raw: Sequence[np.ndarray], model_rgb: Sequence[np.ndarray],
+                     detected: Sequence[Detections | None] | None = None) -> list[Detections]:
         """Detections for consecutive frames: ``raw`` (any size, fed to the detector) and their
         model-size versions ``model_rgb`` ``[h, w, 3]`` (boxes are in these pixels; tracked on them).
 
-        All keyframes of the batch go to the detector in one call.
+        All keyframes of the batch go to the detector in one call, but for those whose
+        ``detected[i]`` is given: the detector's output on that keyframe, computed ahead (e.g. in a
+        reader thread, :meth:`ahead`), so the detector need not run here.
         """
-        if len(raw) != len(model_rgb):
-            raise ValueError(f"tracker: {len(raw)} raw frames but {len(model_rgb)} model frames")
+        if len(raw) != len(model_rgb) or (detected is not None and len(detected) != len(raw)):
+            raise ValueError(f"tracker: {len(raw)} raw frames but {len(model_rgb)} model frames"
+                             + ("" if detected is None else f" and {len(detected)} detections"))
         shape = model_rgb[0].shape[:2] if len(model_rgb) else (0, 0)
         keys = [i for i in range(len(raw)) if self.is_keyframe(self._t + i)]
-        fresh = dict(zip(keys, self.detector.detect([raw[i] for i in keys], shape), strict=True)) if keys else {}
+        fresh = {i: detected[i] for i in keys if detected is not None and detected[i] is not None}
+        todo = [i for i in keys if i not in fresh]
+        if todo:
+            fresh.update(zip(todo, self.detector.detect([raw[i] for i in todo], shape), strict=True))
         out: list[Detections] = []
         for i, rgb in enumerate(model_rgb):
             gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
@@ -349,6 +356,14 @@ class KeyframeTracker:
             self._prev, self._prev_gray = dets, gray
             self._t += 1
         return out
+
+    def ahead(self, index: int, raw: np.ndarray, shape: tuple[int, int]) -> Detections | None:
+        """The detector's output on frame ``index`` of the video if it will be a keyframe, else None.
+
+        For a reader thread that runs ahead of :meth:`update_batch` on a video read from its first
+        frame without gaps, where frame ``index`` is the tracker's frame ``index``.
+        """
+        return self.detector.detect([raw], shape)[0] if self.is_keyframe(index) else None
 
     def _propagate(self, gray: np.ndarray) -> Detections | None:
         if self._prev is None or self._prev_gray is None:

@@ -154,6 +154,14 @@ class Encoder:
             return np.ascontiguousarray(image)
         return cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
 
+    def detect_ahead(self, index: int, image: np.ndarray) -> Detections | None:
+        """The detections of frame ``index`` of a video read in order from frame 0, if it is a keyframe.
+
+        The same detector call :meth:`encode_images` would make on it, so that a reader thread can
+        run the detector while this thread encodes earlier frames (the features are the same).
+        """
+        return self.tracker.ahead(index, image, self.shape)
+
     def _normalise(self, images: Sequence[np.ndarray]) -> torch.Tensor:
         x = torch.from_numpy(np.stack(images)).to(self.device).permute(0, 3, 1, 2).float()
         return ((x - self._mean) / self._std).contiguous(memory_format=torch.channels_last)
@@ -161,10 +169,12 @@ class Encoder:
     @torch.inference_mode()
     def encode_images(self, images: Sequence[np.ndarray], tasks: Sequence[str | None] | None = None,
                       speeds: Sequence[float | None] | None = None, keep_extras: bool = False,
-                      small: Sequence[np.ndarray] | None = None) -> FeatureStack:
+                      small: Sequence[np.ndarray] | None = None,
+                      detected: Sequence[Detections | None] | None = None) -> FeatureStack:
         """Encode consecutive RGB frames ``[H, W, 3]`` uint8 of the current video: a ``[B, ...]`` stack.
 
-        ``small``: the frames already at the model size (:meth:`resize`, e.g. in a reader thread).
+        ``small``: the frames already at the model size (:meth:`resize`, e.g. in a reader thread);
+        ``detected``: the keyframes' detections made ahead (:meth:`detect_ahead`), None elsewhere.
         """
         cfg = self.config
         bsz = len(images)
@@ -183,7 +193,7 @@ class Encoder:
         blurred = [gaussian_blur(img, self.sigma_px) for img in small]
         t0 = self._tick("resize + blur", t0)
         keyframes = [self.tracker.is_keyframe(self.tracker.frames_seen + i) for i in range(bsz)]
-        dets = self.tracker.update_batch(images, small)
+        dets = self.tracker.update_batch(images, small, detected)
         t0 = self._tick("detect (keyframes) + track", t0)
 
         # learned part: one backbone forward over the sharp and blurred frames together; without peripheral
@@ -260,13 +270,15 @@ class Encoder:
         )
 
     def encode_frames(self, frames: Sequence[Frame], keep_extras: bool = False,
-                      small: Sequence[np.ndarray] | None = None) -> FeatureStack:
+                      small: Sequence[np.ndarray] | None = None,
+                      detected: Sequence[Detections | None] | None = None) -> FeatureStack:
         """Encode consecutive :class:`Frame` s of the current video (task and speed from their metadata)."""
         for f in frames:
             if f.image is None:
                 raise ValueError(f"video {f.video!r} frame {f.index}: no pixels (loaded with load_image=False?)")
         return self.encode_images([f.image for f in frames], [f.meta.task for f in frames],  # type: ignore[misc]
-                                  [f.meta.speed_kmh for f in frames], keep_extras=keep_extras, small=small)
+                                  [f.meta.speed_kmh for f in frames], keep_extras=keep_extras, small=small,
+                                  detected=detected)
 
     def encode_video(self, video: Video, batch_size: int | None = None,
                      keep_extras: bool = False) -> Iterator[tuple[list[int], FeatureStack]]:
