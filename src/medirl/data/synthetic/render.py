@@ -179,56 +179,93 @@ def f_task(lane_change: bool, signal: bool) -> str:
     return "braking" if signal else "lane_keeping"
 
 
+#: A lamp painted after lighting and weather: (clipped box, RGB, owner id in the id map).
+_Emissive = tuple[list[int], tuple[int, int, int], int]
+
+
 def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
                  ) -> tuple[np.ndarray, dict[str, Any]]:
     """Frame ``k`` of ``scene`` as ``[H, W, 3]`` uint8 RGB and its annotation dict."""
     cam = scene.camera
-    h, w = cam.height, cam.width
-    lw = scene.lane_width_m
-    vp = float(scene.vp_x[k])
-    ex = float(scene.ego_x[k])
+    img = _background_view(style, float(scene.vp_x[k]), cam.width)
+    ids = np.full((cam.height, cam.width), -1, np.int32)
+    bounds = _lane_bounds(scene, k)
+    _draw_road(img, scene, k, style)
+    _draw_lane_markings(img, scene, k, style, bounds)
+    _draw_posts(img, scene, k)
+    veh_info, drawn, light_info, emissive = _draw_objects(img, ids, scene, k)
+    frame = _light_and_weather(img, ids, style, emissive, rng)
+    return frame, _annotation(scene, k, ids, veh_info, drawn, light_info, bounds)
+
+
+def _background_view(style: Style, vp: float, w: int) -> np.ndarray:
+    """Copy of the ``[H, W, 3]`` window of the static background that follows the vanishing point ``vp`` (px)."""
     off = int(round(vp - w / 2))
     off = int(np.clip(off, -style.margin, style.margin))
-    img = style.background[:, style.margin - off:style.margin - off + w].copy()
-    ids = np.full((h, w), -1, np.int32)
-    z_near = cam.z_bottom * 0.5
-    z_n = np.array([z_near])
+    return style.background[:, style.margin - off:style.margin - off + w].copy()
+
+
+def _road_edges(scene: Scene, k: int) -> tuple[float, float]:
+    """Lateral positions (m, right of the camera) of the left and right road edges at frame ``k``."""
+    lw, ex = scene.lane_width_m, float(scene.ego_x[k])
+    return -0.5 * lw - ex, (scene.n_lanes - 0.5) * lw - ex
+
+
+def _lane_bounds(scene: Scene, k: int) -> list[float]:
+    """Lateral positions (m, right of the camera) of the ``n_lanes + 1`` lane boundaries, left to right."""
+    lw, ex = scene.lane_width_m, float(scene.ego_x[k])
+    return [(i - 0.5) * lw - ex for i in range(scene.n_lanes + 1)]
+
+
+def _poly(img: np.ndarray, quads: np.ndarray, color: tuple[int, ...]) -> None:
+    """Fill the sub-pixel quads ``[N, 4, 2]`` (see :func:`_quads`) into ``img``, anti-aliased."""
+    if len(quads):
+        cv2.fillPoly(img, list(quads), color, lineType=cv2.LINE_AA, shift=_SHIFT)
+
+
+def _draw_road(img: np.ndarray, scene: Scene, k: int, style: Style) -> None:
+    """The road surface from just below the image to :data:`Z_FAR_M`, on an urban pavement."""
+    z_n = np.array([scene.camera.z_bottom * 0.5])
     z_f = np.array([Z_FAR_M])
-    left = -0.5 * lw - ex
-    right = (scene.n_lanes - 0.5) * lw - ex
-
-    def poly(quads: np.ndarray, color: tuple[int, ...]) -> None:
-        if len(quads):
-            cv2.fillPoly(img, list(quads), color, lineType=cv2.LINE_AA, shift=_SHIFT)
-
+    left, right = _road_edges(scene, k)
     if scene.kind == "urban":
-        poly(_quads(np.array([left - 3.5]), np.array([right + 3.5]), z_n, z_f, scene, k), style.shoulder)
-    poly(_quads(np.array([left - 0.6]), np.array([right + 0.6]), z_n, z_f, scene, k), style.road)
+        _poly(img, _quads(np.array([left - 3.5]), np.array([right + 3.5]), z_n, z_f, scene, k), style.shoulder)
+    _poly(img, _quads(np.array([left - 0.6]), np.array([right + 0.6]), z_n, z_f, scene, k), style.road)
 
-    # Lane markings: solid road edges, dashed lines between lanes (dashes move with the ego car).
-    bounds = [(i - 0.5) * lw - ex for i in range(scene.n_lanes + 1)]
+
+def _draw_lane_markings(img: np.ndarray, scene: Scene, k: int, style: Style, bounds: list[float]) -> None:
+    """Solid road edges and dashed lines between lanes at ``bounds`` (m, see :func:`_lane_bounds`)."""
+    z_near = scene.camera.z_bottom * 0.5
     half = MARKING_W_M / 2
     edges = np.array([bounds[0], bounds[-1]])
-    poly(_quads(edges - half, edges + half, np.full(2, z_near), np.full(2, Z_FAR_M), scene, k), style.marking)
+    _poly(img, _quads(edges - half, edges + half, np.full(2, z_near), np.full(2, Z_FAR_M), scene, k),
+          style.marking)
     period, dash = (9.0, 3.0) if scene.kind == "urban" else (12.0, 4.0)
     inner = np.array(bounds[1:-1])
     if len(inner):
+        # the dashes are fixed to the road, so they move with the ego car
         z0 = np.arange(0.0, 150.0, period) - float(scene.ego_s[k]) % period
         z1 = z0 + dash
         keep = z1 > z_near
         z0, z1 = np.maximum(z0[keep], z_near), z1[keep]
         xs = np.repeat(inner, len(z0))
-        poly(_quads(xs - half, xs + half, np.tile(z0, len(inner)), np.tile(z1, len(inner)), scene, k),
-             style.marking)
-    # Roadside posts every 25 m (motion cue).
+        _poly(img, _quads(xs - half, xs + half, np.tile(z0, len(inner)), np.tile(z1, len(inner)), scene, k),
+              style.marking)
+
+
+def _draw_posts(img: np.ndarray, scene: Scene, k: int) -> None:
+    """Roadside posts every 25 m beside both road edges (a motion cue); 4 m tall in town, else 1 m."""
     zp = np.arange(0.0, 120.0, 25.0) + 25.0 - float(scene.ego_s[k]) % 25.0
-    zp = zp[zp > cam.z_bottom]
+    zp = zp[zp > scene.camera.z_bottom]
     post_h = 4.0 if scene.kind == "urban" else 1.0
+    left, right = _road_edges(scene, k)
     for side in (left - 1.2, right + 1.2):
         xs = np.full(len(zp), side)
-        poly(_quads(xs - 0.08, xs + 0.08, zp, zp, scene, k, 0.0, post_h), (200, 200, 195))
+        _poly(img, _quads(xs - 0.08, xs + 0.08, zp, zp, scene, k, 0.0, post_h), (200, 200, 195))
 
-    # Objects, far to near, so that nearer ones occlude.
+
+def _objects_in_view(scene: Scene, k: int) -> list[tuple[float, str, int]]:
+    """``(distance m, "vehicle" | "light", id)`` of the objects in drawing range at frame ``k``, far to near."""
     objects: list[tuple[float, str, int]] = []
     for v in scene.vehicles:
         z = float(v.s[k] - scene.ego_s[k])
@@ -239,70 +276,126 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
         if 4.0 < z < 150.0:
             objects.append((z, "light", tl.id))
     objects.sort(key=lambda o: -o[0])
-    f = cam.focal_px
-    emissive: list[tuple[list[int], tuple[int, int, int], int]] = []
+    return objects
+
+
+def _draw_objects(img: np.ndarray, ids: np.ndarray, scene: Scene, k: int
+                  ) -> tuple[dict[int, dict[str, Any]], dict[int, int], list[dict[str, Any]], list[_Emissive]]:
+    """Vehicles and traffic lights into ``img`` and the id map ``ids`` ``[H, W]``.
+
+    Returns the drawn vehicles' annotations by id, each one's pixel count when drawn (before
+    nearer objects cover it), the visible traffic lights' annotations and the lit lamps.
+    """
+    emissive: list[_Emissive] = []
     drawn: dict[int, int] = {}
     veh_info: dict[int, dict[str, Any]] = {}
     light_info: list[dict[str, Any]] = []
-    for z, what, oid in objects:
+    # far to near, so that nearer ones occlude
+    for z, what, oid in _objects_in_view(scene, k):
         if what == "vehicle":
-            v = scene.vehicles[oid]
-            cx = float(cam.col(float(v.x[k]) - ex, z, vp))
-            bw, bh = f * v.width_m / z, f * v.height_m / z
-            yb = float(cam.row(z))
-            x0, x1, yt = cx - bw / 2, cx + bw / 2, yb - bh
-            shadow = _rect(x0 - 0.03 * bw, x1 + 0.03 * bw, yb - 0.03 * bh, yb + 0.04 * bh)
-            _fill(img, ids, (shadow[0], shadow[2], shadow[1], shadow[3]), (28, 28, 30), None)
-            parts, lights = _vehicle_parts(v.kind, x0, x1, yt, yb)
-            for part_box, part in parts:
-                _fill(img, ids, part_box, _paint(part, v.color), oid)
-            lit = bool(v.brake[k])
-            for light_box in lights:
-                _fill(img, ids, light_box, BRAKE_UNLIT_RGB, oid)
-            full = _rect(x0, x1, yt, yb)
-            box = _clip((full[0], full[2], full[1], full[3]), w, h)
-            if box is None:
+            got = _draw_vehicle(img, ids, scene, k, oid, z)
+            if got is None:
                 continue
-            drawn[oid] = int((ids[box[1]:box[3], box[0]:box[2]] == oid).sum())
-            clipped = [c for c in (_clip(b, w, h) for b in lights) if c is not None]
-            if lit:
-                emissive += [(c, BRAKE_LIT_RGB, oid) for c in clipped]
-            lane_idx = lane_of(float(v.x[k]), lw, scene.n_lanes)
-            veh_info[oid] = {"id": oid, "box": box, "lane_index": lane_idx, "lit": lit, "lights": clipped,
-                             "kind": v.kind, "distance_m": round(z, 2)}
+            veh_info[oid], drawn[oid], lit = got
+            emissive += lit
         else:
-            tl = scene.lights[oid]
-            xc = float(cam.col(tl.x - ex, z, vp))
-            pw, ph = f * 0.8 / z, f * 2.0 / z  # housing 0.8 x 2.0 m (oversized so it is visible)
-            yc = float(cam.row(z, 5.5))
-            pole_x = float(cam.col(right + 1.0, z, vp))
-            pole = _rect(pole_x - f * 0.1 / z, pole_x + f * 0.1 / z, float(cam.row(z, 6.3)), float(cam.row(z)), 1)
-            _fill(img, ids, (pole[0], pole[2], pole[1], pole[3]), (58, 58, 60), None)
-            arm = _rect(min(xc, pole_x), max(xc, pole_x), float(cam.row(z, 6.3)), float(cam.row(z, 6.15)), 1)
-            _fill(img, ids, (arm[0], arm[2], arm[1], arm[3]), (58, 58, 60), None)
-            hb = _rect(xc - pw / 2, xc + pw / 2, yc - ph / 2, yc + ph / 2, 1)
-            housing = (hb[0], hb[2], hb[1], hb[3])
-            _fill(img, ids, housing, (25, 25, 27), -2)
-            state = tl.state[k]
-            lamps = {}
-            for n_lamp, name in enumerate(("red", "yellow", "green")):
-                lb = _rect(xc - 0.32 * pw, xc + 0.32 * pw, yc - ph / 2 + (0.06 + n_lamp * 0.31) * ph,
-                           yc - ph / 2 + (0.31 + n_lamp * 0.31) * ph, 1)
-                lamp = (lb[0], lb[2], lb[1], lb[3])
-                _fill(img, ids, lamp, LAMP_OFF_RGB, -2)
-                lamps[name] = lamp
-            tl_box = _clip(housing, w, h)
-            lamp_box = _clip(lamps[state], w, h)
-            if tl_box is not None:
-                if lamp_box is not None:
-                    emissive.append((lamp_box, LAMP_RGB[state], -2))
-                light_info.append({"id": tl.id, "box": tl_box, "state": state, "lamp": lamp_box,
-                                   "distance_m": round(z, 2)})
+            info, lamps = _draw_traffic_light(img, ids, scene, k, oid, z)
+            emissive += lamps
+            if info is not None:
+                light_info.append(info)
+    return veh_info, drawn, light_info, emissive
 
-    # Lighting and weather act on the scene; lamps are emissive and drawn after.
-    img = img.astype(np.float32)
+
+def _draw_vehicle(img: np.ndarray, ids: np.ndarray, scene: Scene, k: int, oid: int, z: float
+                  ) -> tuple[dict[str, Any], int, list[_Emissive]] | None:
+    """Vehicle ``oid`` at ``z`` m: shadow, body parts and unlit brake lights (ids ``oid``).
+
+    Returns its annotation, its pixel count in ``ids`` now and its lit brake lights, or
+    None when it lies outside the frame.
+    """
+    cam = scene.camera
+    h, w = cam.height, cam.width
+    f = cam.focal_px
+    vp = float(scene.vp_x[k])
+    ex = float(scene.ego_x[k])
+    v = scene.vehicles[oid]
+    cx = float(cam.col(float(v.x[k]) - ex, z, vp))
+    bw, bh = f * v.width_m / z, f * v.height_m / z
+    yb = float(cam.row(z))
+    x0, x1, yt = cx - bw / 2, cx + bw / 2, yb - bh
+    shadow = _rect(x0 - 0.03 * bw, x1 + 0.03 * bw, yb - 0.03 * bh, yb + 0.04 * bh)
+    _fill(img, ids, (shadow[0], shadow[2], shadow[1], shadow[3]), (28, 28, 30), None)
+    parts, lights = _vehicle_parts(v.kind, x0, x1, yt, yb)
+    for part_box, part in parts:
+        _fill(img, ids, part_box, _paint(part, v.color), oid)
+    lit = bool(v.brake[k])
+    for light_box in lights:
+        _fill(img, ids, light_box, BRAKE_UNLIT_RGB, oid)
+    full = _rect(x0, x1, yt, yb)
+    box = _clip((full[0], full[2], full[1], full[3]), w, h)
+    if box is None:
+        return None
+    drawn = int((ids[box[1]:box[3], box[0]:box[2]] == oid).sum())
+    clipped = [c for c in (_clip(b, w, h) for b in lights) if c is not None]
+    emissive = [(c, BRAKE_LIT_RGB, oid) for c in clipped] if lit else []
+    lane_idx = lane_of(float(v.x[k]), scene.lane_width_m, scene.n_lanes)
+    info = {"id": oid, "box": box, "lane_index": lane_idx, "lit": lit, "lights": clipped,
+            "kind": v.kind, "distance_m": round(z, 2)}
+    return info, drawn, emissive
+
+
+def _draw_traffic_light(img: np.ndarray, ids: np.ndarray, scene: Scene, k: int, oid: int, z: float
+                        ) -> tuple[dict[str, Any] | None, list[_Emissive]]:
+    """Traffic light ``oid`` at ``z`` m: pole and arm, then the housing and its three unlit lamps (ids -2).
+
+    Returns its annotation (None when the housing lies outside the frame) and its lit lamp.
+    """
+    cam = scene.camera
+    h, w = cam.height, cam.width
+    f = cam.focal_px
+    vp = float(scene.vp_x[k])
+    ex = float(scene.ego_x[k])
+    _, right = _road_edges(scene, k)
+    tl = scene.lights[oid]
+    xc = float(cam.col(tl.x - ex, z, vp))
+    pw, ph = f * 0.8 / z, f * 2.0 / z  # housing 0.8 x 2.0 m (oversized so it is visible)
+    yc = float(cam.row(z, 5.5))
+    pole_x = float(cam.col(right + 1.0, z, vp))
+    pole = _rect(pole_x - f * 0.1 / z, pole_x + f * 0.1 / z, float(cam.row(z, 6.3)), float(cam.row(z)), 1)
+    _fill(img, ids, (pole[0], pole[2], pole[1], pole[3]), (58, 58, 60), None)
+    arm = _rect(min(xc, pole_x), max(xc, pole_x), float(cam.row(z, 6.3)), float(cam.row(z, 6.15)), 1)
+    _fill(img, ids, (arm[0], arm[2], arm[1], arm[3]), (58, 58, 60), None)
+    hb = _rect(xc - pw / 2, xc + pw / 2, yc - ph / 2, yc + ph / 2, 1)
+    housing = (hb[0], hb[2], hb[1], hb[3])
+    _fill(img, ids, housing, (25, 25, 27), -2)
+    state = tl.state[k]
+    lamps: dict[str, tuple[int, int, int, int]] = {}
+    for n_lamp, name in enumerate(("red", "yellow", "green")):
+        lb = _rect(xc - 0.32 * pw, xc + 0.32 * pw, yc - ph / 2 + (0.06 + n_lamp * 0.31) * ph,
+                   yc - ph / 2 + (0.31 + n_lamp * 0.31) * ph, 1)
+        lamp = (lb[0], lb[2], lb[1], lb[3])
+        _fill(img, ids, lamp, LAMP_OFF_RGB, -2)
+        lamps[name] = lamp
+    tl_box = _clip(housing, w, h)
+    lamp_box = _clip(lamps[state], w, h)
+    if tl_box is None:
+        return None, []
+    emissive: list[_Emissive] = [(lamp_box, LAMP_RGB[state], -2)] if lamp_box is not None else []
+    info = {"id": tl.id, "box": tl_box, "state": state, "lamp": lamp_box, "distance_m": round(z, 2)}
+    return info, emissive
+
+
+def _light_and_weather(img: np.ndarray, ids: np.ndarray, style: Style, emissive: list[_Emissive],
+                       rng: np.random.Generator) -> np.ndarray:
+    """Night lighting and rain on the drawn ``[H, W, 3]`` scene, then the lamps, then sensor noise.
+
+    Returns the frame as ``[H, W, 3]`` uint8. Draws from ``rng`` in this order: the rain
+    streaks' columns, rows and lengths, then the noise.
+    """
+    h, w = ids.shape
+    out = img.astype(np.float32)
     if style.glow is not None:
-        img = img * NIGHT_GAIN + style.glow * (img / 255.0 + 0.15)
+        out = out * NIGHT_GAIN + style.glow * (out / 255.0 + 0.15)
     if style.streaks:
         layer = np.zeros((h, w), np.uint8)
         x = rng.integers(0, w, style.streaks)
@@ -311,21 +404,29 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
         for xi, yi, li in zip(x, y, length, strict=True):
             cv2.line(layer, (int(xi), int(yi)), (int(xi + 0.25 * li), int(yi + li)), 255, 1, cv2.LINE_AA)
         a = layer[..., None].astype(np.float32) * (0.35 / 255.0)
-        img = img * (0.88 * (1 - a)) + (200.0 * a + 14.0)
+        out = out * (0.88 * (1 - a)) + (200.0 * a + 14.0)
+    # lamps emit light: night and rain do not dim them
     for ebox, color, owner in emissive:
-        region = img[ebox[1]:ebox[3], ebox[0]:ebox[2]]
+        region = out[ebox[1]:ebox[3], ebox[0]:ebox[2]]
         region[ids[ebox[1]:ebox[3], ebox[0]:ebox[2]] == owner] = color
     if style.noise_std > 0:
-        img = img + rng.standard_normal(img.shape, dtype=np.float32) * style.noise_std
-    frame = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        out = out + rng.standard_normal(out.shape, dtype=np.float32) * style.noise_std
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
 
-    # Annotation.
-    ego_lane = scene.ego_lane(k)
+
+def _lead_id(veh_info: dict[int, dict[str, Any]], ego_lane: int) -> int | None:
+    """Id of the nearest drawn vehicle in lane ``ego_lane`` (the first drawn on a tie), or None."""
     lead_id = None
     lead_z = np.inf
     for oid, info in veh_info.items():
         if info["lane_index"] == ego_lane and info["distance_m"] < lead_z:
             lead_id, lead_z = oid, info["distance_m"]
+    return lead_id
+
+
+def _vehicle_annotations(scene: Scene, k: int, ids: np.ndarray, veh_info: dict[int, dict[str, Any]],
+                         drawn: dict[int, int], ego_lane: int, lead_id: int | None) -> list[dict[str, Any]]:
+    """Annotations of the vehicles still visible in the final id map ``ids``, by id."""
     vehicles = []
     for oid in sorted(veh_info):
         info = veh_info[oid]
@@ -344,6 +445,19 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
             "brake_onset": onset, "kind": info["kind"], "distance_m": info["distance_m"],
             "visible": round(visible / max(drawn[oid], 1), 3),
         })
+    return vehicles
+
+
+def _annotation(scene: Scene, k: int, ids: np.ndarray, veh_info: dict[int, dict[str, Any]],
+                drawn: dict[int, int], light_info: list[dict[str, Any]], bounds: list[float]) -> dict[str, Any]:
+    """The annotation dict of frame ``k`` (lines in float pixels, boxes as in the module docstring)."""
+    cam = scene.camera
+    lw = scene.lane_width_m
+    vp = float(scene.vp_x[k])
+    ex = float(scene.ego_x[k])
+    ego_lane = scene.ego_lane(k)
+    lead_id = _lead_id(veh_info, ego_lane)
+    vehicles = _vehicle_annotations(scene, k, ids, veh_info, drawn, ego_lane, lead_id)
     if lead_id is not None and not any(v["id"] == lead_id for v in vehicles):
         lead_id = None
     lc = bool(scene.lane_change[k])
@@ -355,7 +469,7 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
         j = lane_of(float(scene.ego_x[-1]), lw, scene.n_lanes)
         target = {"index": j, "left": line_segment((j - 0.5) * lw - ex, scene, k),
                   "right": line_segment((j + 0.5) * lw - ex, scene, k)}
-    ann = {
+    return {
         "frame": k,
         "time": round(k / scene.fps, 4),
         "task": f_task(lc, signal),
@@ -374,5 +488,3 @@ def render_frame(scene: Scene, k: int, style: Style, rng: np.random.Generator
         "lead_id": lead_id,
         "traffic_lights": light_info,
     }
-    return frame, ann
-
