@@ -267,12 +267,65 @@ def train(config: MedirlConfig, dataset: Dataset, out_dir: str | Path, cache: st
         shutdown(info)
 
 
+@dataclass(frozen=True)
+class _Run:
+    """What every epoch of one training run works with (fixed for the run)."""
+
+    config: MedirlConfig
+    info: DistInfo
+    out: Path
+    data: TrainingData
+    fc: FeatureCache
+    model: GridModel
+    net: torch.nn.Module  # the model, wrapped in DistributedDataParallel under DDP
+    opt: torch.optim.Optimizer
+    builder: StepBuilder
+    val_samples: list[Any]  # medirl.training.data.Sample, one per validation sequence
+    card_data: dict[str, Any]  # the checkpoint card's training_data
+    writer: Any  # tensorboard SummaryWriter on rank 0 with train.tensorboard, else None
+    progress: bool
+
+
 def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None, progress: bool, resume: bool,
            info: DistInfo) -> TrainResult:
     from torch.nn.parallel import DistributedDataParallel
-    from tqdm import tqdm
 
     tc = config.train
+    _check_run_folder(config, out, resume, info)
+    _set_threads(config, info)
+    cache_path = cache if cache is not None else out / "features"
+    fc, data = _training_inputs(config, dataset, out, cache_path, progress, info)
+    model, opt, meta, start = _model_and_optimiser(config, fc, data, out, resume, info)
+    net: torch.nn.Module = model
+    if info.active:
+        net = DistributedDataParallel(model, device_ids=[info.device.index] if info.device.type == "cuda" else None)
+    builder = StepBuilder(data, fc, tc, config.model.fovea_radius, config.irl.horizon, config.model.carry,
+                          config.model.acuity_memory)
+    val_samples = validation_samples(data, tc.val_max_sequences)
+    writer = None
+    if info.is_main and tc.tensorboard:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"), purge_step=start)
+    card_data = {"dataset": getattr(dataset, "name", "?"), "root": str(getattr(dataset, "root", "")),
+                 "train_sequences": len(data.samples["train"]), "val_sequences": len(val_samples),
+                 "sampling": tc.sampling, "losses": list(tc.losses)}
+    run = _Run(config, info, out, data, fc, model, net, opt, builder, val_samples, card_data, writer, progress)
+    epochs_run, stopped = _run_epochs(run, meta, start)
+    if writer is not None:
+        writer.close()
+    meta = broadcast_object(meta, info)
+    best_epoch = meta["best_epoch"]
+    best_row: dict[str, float] = next((r for r in meta["history"] if r["epoch"] == best_epoch), {})
+    return TrainResult(
+        run_dir=out, last=out / LAST, best=out / BEST if (out / BEST).is_file() else None, best_epoch=best_epoch,
+        best_metrics={k: v for k, v in best_row.items() if k.startswith("val_")}, history=meta["history"],
+        epochs_run=epochs_run, stopped_early=stopped, cache=Path(cache_path), data_report=data.report,
+    )
+
+
+def _check_run_folder(config: MedirlConfig, out: Path, resume: bool, info: DistInfo) -> None:
+    """Refuse a run folder that holds another run (or, with ``resume``, none or a different one); else create it."""
     state_path = out / STATE_NAME
     problem: tuple[str, str] | None = None
     if info.is_main:
@@ -296,9 +349,14 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         kinds: dict[str, type[Exception]] = {"FileNotFoundError": FileNotFoundError, "FileExistsError": FileExistsError,
                                              "ValueError": ValueError}
         raise kinds[problem[0]](problem[1])
-    _set_threads(config, info)
+
+
+def _training_inputs(config: MedirlConfig, dataset: Dataset, out: Path, cache_path: Path, progress: bool,
+                     info: DistInfo) -> tuple[FeatureCache, TrainingData]:
+    """The train and val videos' feature cache and their prepared targets (``out/prepared``, ``out/training_data.json``)."""
+    from tqdm import tqdm
+
     videos = training_videos(dataset)
-    cache_path = cache if cache is not None else out / "features"
     fc = prepare_training_cache(config, dataset, cache_path, videos, progress, info)
     prepared = out / "prepared"
     if info.is_main:
@@ -306,11 +364,20 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         run_prepare(config, dataset, prepared, videos, bar)
     barrier(info)
     data = load_training_data(config, dataset, prepared, fc.grid)
-    check_losses(data, tc.losses)
+    check_losses(data, config.train.losses)
     if info.is_main:
         atomic_write_text(out / "training_data.json", json.dumps(data.report, indent=2) + "\n")
         log.info("training data: %s", data.report)
+    return fc, data
 
+
+def _model_and_optimiser(config: MedirlConfig, fc: FeatureCache, data: TrainingData, out: Path, resume: bool,
+                         info: DistInfo) -> tuple[GridModel, torch.optim.Optimizer, dict[str, Any], int]:
+    """The model on its device, its Adam optimiser, the run's bookkeeping and the first epoch to train.
+
+    With ``resume`` the weights, optimiser, RNG states and bookkeeping come from ``out/train_state``.
+    """
+    tc = config.train
     model = build_model(config, fc, sorted({s.video for s in data.samples["train"]}), data)
     if tc.sync_batchnorm:
         global_batchnorm(model)
@@ -321,63 +388,26 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
                             "best_epoch": None, "bad_epochs": 0, "monitor": tc.best_metric}
     start = 1
     if resume:
-        st = load_train_state(state_path)
+        st = load_train_state(out / STATE_NAME)
         check_resumable(st.meta["config"], config)
         st.apply(model, opt)
         meta = st.meta
         meta["config"] = config.model_dump(mode="json")
         start = st.epoch + 1
         log.info("resuming %s after epoch %d", out, st.epoch)
-    net: torch.nn.Module = model
-    if info.active:
-        net = DistributedDataParallel(model, device_ids=[info.device.index] if info.device.type == "cuda" else None)
-    builder = StepBuilder(data, fc, tc, config.model.fovea_radius, config.irl.horizon, config.model.carry,
-                          config.model.acuity_memory)
-    readout = config.model.kind == "readout"
-    val_samples = validation_samples(data, tc.val_max_sequences)
-    writer = None
-    if info.is_main and tc.tensorboard:
-        from torch.utils.tensorboard import SummaryWriter
+    return model, opt, meta, start
 
-        writer = SummaryWriter(str(out / "tb"), purge_step=start)
-    train_samples = data.samples["train"]
-    card_data = {"dataset": getattr(dataset, "name", "?"), "root": str(getattr(dataset, "root", "")),
-                 "train_sequences": len(train_samples), "val_sequences": len(val_samples),
-                 "sampling": tc.sampling, "losses": list(tc.losses)}
-    stopped = False
+
+def _run_epochs(run: _Run, meta: dict[str, Any], start: int) -> tuple[int, bool]:
+    """Train epochs ``start..train.epochs`` (updating ``meta`` on rank 0); returns (epochs run, stopped early)."""
+    tc, info = run.config.train, run.info
     epochs_run = 0
     for epoch in range(start, tc.epochs + 1):
         tic = time.perf_counter()
         lr = learning_rate(epoch, tc.schedule)
-        for group in opt.param_groups:
+        for group in run.opt.param_groups:
             group["lr"] = lr
-        order = np.random.default_rng([tc.seed & 0xFFFFFFFF, epoch]).permutation(len(train_samples))
-        batches = [order[i:i + tc.batch_sequences] for i in range(0, len(order), tc.batch_sequences)]
-        if tc.max_batches_per_epoch is not None:
-            batches = batches[:tc.max_batches_per_epoch]
-        model.train()
-        sums = np.zeros(6)
-        bar = tqdm(batches, desc=f"epoch {epoch}/{tc.epochs}", unit="batch", disable=not (progress and info.is_main),
-                   leave=False)
-        flip_rng = np.random.default_rng([tc.seed & 0xFFFFFFFF, epoch, 1])
-        flips = flip_rng.random(len(train_samples)) < 0.5 if tc.augment_flip else None
-        for idx in bar:
-            batch = [train_samples[int(i)] for i in idx]
-            batch_flips = None if flips is None else share([bool(flips[int(i)]) for i in idx], info.rank, info.world)
-            mine = share(batch, info.rank, info.world)
-            if readout:
-                steps = readout_steps(data, fc, mine, batch_flips).to(info.device)
-                parts = readout_loss(net, steps, len(batch), info.world)
-            else:
-                steps = builder.build(mine, batch_flips).to(info.device)
-                parts = batch_loss(net, cast(MedirlModel, model), steps, tc, len(batch), info.world)
-            opt.zero_grad(set_to_none=True)
-            parts.loss.backward()  # type: ignore[no-untyped-call]
-            opt.step()
-            sums += [parts.nll_sum, parts.nll_steps, parts.map_loss_sum, parts.kld_sum, parts.map_steps,
-                     steps.sequences]
-            if parts.nll_steps:
-                bar.set_postfix(nll=f"{parts.nll_sum / parts.nll_steps:.3f}")
+        sums = _train_epoch(run, epoch)
         nll_sum, nll_steps, map_sum, kld_sum, map_steps, seqs = all_sum(list(sums), info)
         row: dict[str, float] = {
             "epoch": epoch, "lr": lr, "sequences": seqs,
@@ -387,53 +417,105 @@ def _train(config: MedirlConfig, dataset: Dataset, out: Path, cache: Path | None
         }
         stop = False
         if info.is_main:
-            if val_samples:
-                val = validate(model, data, fc, val_samples, config.predict, tc.val_map_size)
-                row.update({f"val_{k}": v for k, v in val.means.items()})
-            row["seconds"] = time.perf_counter() - tic
-            monitor = "train_loss" if tc.best_metric == "loss" else f"val_{tc.best_metric}"
-            if monitor not in row:
-                log.warning("%s not available this epoch (no validation frames with it); best by train_loss", monitor)
-                monitor = "train_loss"
-            metric = "loss" if monitor == "train_loss" else tc.best_metric
-            value = row[monitor]
-            improved = math.isfinite(value) and _better(value, meta["best_value"], metric)
-            if improved:
-                meta["best_value"], meta["best_epoch"], meta["bad_epochs"] = value, epoch, 0
-            else:
-                meta["bad_epochs"] += 1
-            meta["history"].append(row)
-            save_train_state(state_path, model, opt, epoch, meta)
-            save_checkpoint(out / LAST, model, encoder_hash=fc.hash, training_data=card_data,
-                            metrics=_finite(row), extra={"epoch": epoch})
-            if improved:
-                save_checkpoint(out / BEST, model, encoder_hash=fc.hash, training_data=card_data,
-                                metrics=_finite(row), extra={"epoch": epoch, "monitor": monitor})
-            _write_metrics_csv(out / METRICS_CSV, meta["history"])
-            if writer is not None:
-                for key, v in row.items():
-                    if key != "epoch" and math.isfinite(v):
-                        writer.add_scalar(key.replace("_", "/", 1), v, epoch)
-                writer.flush()
-            log.info("epoch %d: %s", epoch, ", ".join(f"{k}={v:.4g}" for k, v in row.items()
-                                                     if k != "epoch" and not (k == "train_nll" and not nll_steps)))
-            patience = tc.early_stopping_patience
-            stop = patience is not None and meta["bad_epochs"] >= patience
+            stop = _end_epoch(run, meta, epoch, row, tic, bool(nll_steps))
         epochs_run += 1
         if broadcast_object(stop, info):
-            stopped = True
             log.info("early stopping after epoch %d (%d epochs without improvement)", epoch, meta["bad_epochs"])
-            break
-    if writer is not None:
-        writer.close()
-    meta = broadcast_object(meta, info)
-    best_epoch = meta["best_epoch"]
-    best_row: dict[str, float] = next((r for r in meta["history"] if r["epoch"] == best_epoch), {})
-    return TrainResult(
-        run_dir=out, last=out / LAST, best=out / BEST if (out / BEST).is_file() else None, best_epoch=best_epoch,
-        best_metrics={k: v for k, v in best_row.items() if k.startswith("val_")}, history=meta["history"],
-        epochs_run=epochs_run, stopped_early=stopped, cache=Path(cache_path), data_report=data.report,
-    )
+            return epochs_run, True
+    return epochs_run, False
+
+
+def _epoch_batches(seed: int, epoch: int, n_samples: int, size: int, limit: int | None) -> list[np.ndarray]:
+    """Sample indices of each batch of ``epoch`` (``size`` each, the first ``limit``), in an order seeded by ``(seed, epoch)``."""
+    order = np.random.default_rng([seed & 0xFFFFFFFF, epoch]).permutation(n_samples)
+    batches = [order[i:i + size] for i in range(0, len(order), size)]
+    if limit is not None:
+        batches = batches[:limit]
+    return batches
+
+
+def _train_epoch(run: _Run, epoch: int) -> np.ndarray:
+    """One epoch of optimiser steps.
+
+    Returns this rank's ``[6]`` sums: nll, nll steps, map loss, KLD, map steps, sequences.
+    """
+    from tqdm import tqdm
+
+    tc, info, data = run.config.train, run.info, run.data
+    train_samples = data.samples["train"]
+    readout = run.config.model.kind == "readout"
+    run.model.train()
+    sums = np.zeros(6)
+    batches = _epoch_batches(tc.seed, epoch, len(train_samples), tc.batch_sequences, tc.max_batches_per_epoch)
+    bar = tqdm(batches, desc=f"epoch {epoch}/{tc.epochs}", unit="batch", disable=not (run.progress and info.is_main),
+               leave=False)
+    flip_rng = np.random.default_rng([tc.seed & 0xFFFFFFFF, epoch, 1])
+    flips = flip_rng.random(len(train_samples)) < 0.5 if tc.augment_flip else None
+    for idx in bar:
+        batch = [train_samples[int(i)] for i in idx]
+        batch_flips = None if flips is None else share([bool(flips[int(i)]) for i in idx], info.rank, info.world)
+        mine = share(batch, info.rank, info.world)
+        if readout:
+            steps = readout_steps(data, run.fc, mine, batch_flips).to(info.device)
+            parts = readout_loss(run.net, steps, len(batch), info.world)
+        else:
+            steps = run.builder.build(mine, batch_flips).to(info.device)
+            parts = batch_loss(run.net, cast(MedirlModel, run.model), steps, tc, len(batch), info.world)
+        run.opt.zero_grad(set_to_none=True)
+        parts.loss.backward()  # type: ignore[no-untyped-call]
+        run.opt.step()
+        sums += [parts.nll_sum, parts.nll_steps, parts.map_loss_sum, parts.kld_sum, parts.map_steps,
+                 steps.sequences]
+        if parts.nll_steps:
+            bar.set_postfix(nll=f"{parts.nll_sum / parts.nll_steps:.3f}")
+    return sums
+
+
+def _end_epoch(run: _Run, meta: dict[str, Any], epoch: int, row: dict[str, float], tic: float,
+               has_nll: bool) -> bool:
+    """Rank 0 after an epoch: validate into ``row``, keep the best, write state, checkpoints and metrics.
+
+    ``tic``: the epoch's start (``time.perf_counter``). Returns whether early stopping ends the run.
+    """
+    tc = run.config.train
+    if run.val_samples:
+        val = validate(run.model, run.data, run.fc, run.val_samples, run.config.predict, tc.val_map_size)
+        row.update({f"val_{k}": v for k, v in val.means.items()})
+    row["seconds"] = time.perf_counter() - tic
+    monitor = "train_loss" if tc.best_metric == "loss" else f"val_{tc.best_metric}"
+    if monitor not in row:
+        log.warning("%s not available this epoch (no validation frames with it); best by train_loss", monitor)
+        monitor = "train_loss"
+    metric = "loss" if monitor == "train_loss" else tc.best_metric
+    value = row[monitor]
+    improved = math.isfinite(value) and _better(value, meta["best_value"], metric)
+    if improved:
+        meta["best_value"], meta["best_epoch"], meta["bad_epochs"] = value, epoch, 0
+    else:
+        meta["bad_epochs"] += 1
+    meta["history"].append(row)
+    _write_epoch(run, meta, epoch, row, monitor if improved else None)
+    log.info("epoch %d: %s", epoch, ", ".join(f"{k}={v:.4g}" for k, v in row.items()
+                                             if k != "epoch" and not (k == "train_nll" and not has_nll)))
+    patience = tc.early_stopping_patience
+    return patience is not None and meta["bad_epochs"] >= patience
+
+
+def _write_epoch(run: _Run, meta: dict[str, Any], epoch: int, row: dict[str, float], best_by: str | None) -> None:
+    """The training state, ``last`` (and ``best`` when ``best_by`` names the metric it won by), metrics.csv, tensorboard."""
+    out, fc = run.out, run.fc
+    save_train_state(out / STATE_NAME, run.model, run.opt, epoch, meta)
+    save_checkpoint(out / LAST, run.model, encoder_hash=fc.hash, training_data=run.card_data,
+                    metrics=_finite(row), extra={"epoch": epoch})
+    if best_by is not None:
+        save_checkpoint(out / BEST, run.model, encoder_hash=fc.hash, training_data=run.card_data,
+                        metrics=_finite(row), extra={"epoch": epoch, "monitor": best_by})
+    _write_metrics_csv(out / METRICS_CSV, meta["history"])
+    if run.writer is not None:
+        for key, v in row.items():
+            if key != "epoch" and math.isfinite(v):
+                run.writer.add_scalar(key.replace("_", "/", 1), v, epoch)
+        run.writer.flush()
 
 
 def _finite(row: dict[str, float]) -> dict[str, float | None]:
