@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -135,6 +135,30 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
     encoder matches training); --config and --set apply on top.
     """
     tic = time.perf_counter()
+    live = _check_inputs(video_spec, frames_dir, dataset_name, root, split, stream_size, stream_fps)
+    size = _parse_size(stream_size)
+    start_px = _parse_point(start_text)
+    say: Callable[[str], None] = (lambda text: click.echo(text, err=True)) if live else click.echo
+    from medirl.model.predict import make_predictor
+
+    weights, cfg, model, card = _load_model(checkpoint, config_files, overrides, say)
+    encoder, cache, enc_hash = _feature_source(cfg, weights, model, card, cache_dir)
+    total, sources = _frame_sources(video_spec, frames_dir, dataset_name, root, split, live, size, stream_fps)
+    predictor = make_predictor(model, cfg.predict)
+    startup = time.perf_counter() - tic
+    stats = _predict_frames(sources, total, live, out, cfg, predictor, encoder, cache, start_px, say)
+    wall = time.perf_counter() - tic
+    loop = wall - startup
+    summary = _summary(weights, cfg, predictor, stats, encoder, enc_hash, cache_dir, startup, wall)
+    (out / "predict.json").write_text(json.dumps(summary, indent=2) + "\n")
+    dropped = f", {stats.dropped} live frames skipped" if stats and stats.dropped else ""
+    say(f"predicted {predictor.frames} frames of {summary['videos']} video(s) in {loop:.1f} s "
+        f"({summary['fps']} frames/s end to end, model head {predictor.fps:.1f} frames/s{dropped}) into {out}")
+
+
+def _check_inputs(video_spec: str | None, frames_dir: Path | None, dataset_name: str | None, root: Path | None,
+                  split: str | None, stream_size: str | None, stream_fps: float | None) -> bool:
+    """Refuse contradictory input options; returns whether the input is live (``--video`` not naming a file)."""
     sources = [video_spec is not None, frames_dir is not None, dataset_name is not None]
     if sum(sources) != 1:
         raise click.UsageError("give exactly one of --video FILE, --frames DIR or --dataset NAME --root PATH")
@@ -148,12 +172,14 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
         raise click.UsageError("--stream-size and --stream-fps are for live input (--video INDEX|DEVICE|-)")
     if live and spec != "-" and not spec.isdigit() and not Path(spec).exists():
         raise click.UsageError(f"--video {spec}: no such file, camera index or device")
-    size = _parse_size(stream_size)
-    start_px = _parse_point(start_text)
-    say = (lambda text: click.echo(text, err=True)) if live else click.echo
+    return live
+
+
+def _load_model(checkpoint: Path | None, config_files: tuple[Path, ...], overrides: tuple[str, ...],
+                say: Callable[[str], None]) -> tuple[Path, Any, Any, dict[str, Any]]:
+    """``(weights file, config, model, card)``; the config is the run's config.yaml beside the weights, if any,
+    under --config and --set. Without ``checkpoint``: the packaged model, said so."""
     from medirl.model.checkpoint import load_checkpoint, read_card, resolve_checkpoint
-    from medirl.model.predict import PredictionWriter, check_features, make_predictor
-    from medirl.model.stream import predict_sources
 
     if checkpoint is None:
         from medirl.model.packaged import packaged_model
@@ -169,6 +195,14 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
     cfg = load_cli_config(files, overrides)
     model, card = load_checkpoint(weights)
     log.info("model %s (config %s)", weights, run_config if run_config.is_file() else "defaults")
+    return weights, cfg, model, card
+
+
+def _feature_source(cfg: Any, weights: Path, model: Any, card: dict[str, Any], cache_dir: Path | None
+                    ) -> tuple[Any, Any, str]:
+    """``(encoder, cache, encoder hash)``: the feature cache at ``cache_dir`` (encoder None) or else the
+    config's encoder (cache None), checked against what the model was trained on."""
+    from medirl.model.predict import check_features
 
     encoder: Any = None
     cache: Any = None
@@ -186,7 +220,13 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
         check_features(weights, card, model, enc_hash, channels, groups)
     except ValueError as exc:
         raise click.UsageError(f"{exc}; use the training run's perception config") from None
+    return encoder, cache, enc_hash
 
+
+def _frame_sources(video_spec: str | None, frames_dir: Path | None, dataset_name: str | None, root: Path | None,
+                   split: str | None, live: bool, size: tuple[int, int] | None, stream_fps: float | None
+                   ) -> tuple[int | None, Iterator[Any]]:
+    """``(total frames or None when live, the FrameSources)`` of the one input given."""
     total: int | None
     if dataset_name is not None:
         from medirl.data.datasets import open_dataset
@@ -211,15 +251,25 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
     else:
         one = _file_source(Path(video_spec)) if video_spec is not None else _folder_source(frames_dir)  # type: ignore[arg-type]
         total, sources_iter = one.total, iter([one])
+    return total, sources_iter
+
+
+def _predict_frames(sources: Iterator[Any], total: int | None, live: bool, out: Path, cfg: Any, predictor: Any,
+                     encoder: Any, cache: Any, start_px: tuple[float, float] | None,
+                     say: Callable[[str], None]) -> Any:
+    """Predict every frame into ``out``, live fixations also to stdout as CSV rows.
+
+    Returns the stream's stats, or None when Ctrl-C stopped live input.
+    """
+    from tqdm import tqdm
+
+    from medirl.model.predict import PredictionWriter
+    from medirl.model.stream import predict_sources
 
     def featurise(chunk: list[Any], small: list[Any]) -> Any:
         if cache is not None:
             return cache.read(chunk[0].video, [f.index for f in chunk])
         return encoder.encode_frames(chunk, small=small)
-
-    predictor = make_predictor(model, cfg.predict)
-    startup = time.perf_counter() - tic
-    from tqdm import tqdm
 
     with PredictionWriter(out, cfg.predict) as writer, \
             tqdm(total=total, desc="predict", unit="frame", disable=live or None) as bar:
@@ -233,7 +283,7 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
                     click.echo(f"{video},{pred.frame},{k},{x:.2f},{y:.2f},{latency * 1e3:.1f}")
 
         try:
-            stats = predict_sources(sources_iter, featurise, predictor, writer, batch=cfg.perception.batch_size,
+            stats = predict_sources(sources, featurise, predictor, writer, batch=cfg.perception.batch_size,
                                     start_px=start_px, reset=encoder.reset if encoder is not None else None,
                                     on_frame=on_frame,
                                     # the resize to the model's input runs in the reader thread
@@ -243,25 +293,26 @@ def predict(checkpoint: Path | None, video_spec: str | None, stream_size: str | 
                 raise
             say("stopped (Ctrl-C)")
             stats = None
-    wall = time.perf_counter() - tic
+    return stats
+
+
+def _summary(weights: Path, cfg: Any, predictor: Any, stats: Any, encoder: Any, enc_hash: str,
+             cache_dir: Path | None, startup: float, wall: float) -> dict[str, Any]:
+    """The contents of OUT/predict.json; ``startup`` and ``wall`` in seconds from the command's start."""
     loop = wall - startup
     frames = predictor.frames
     stages = dict(stats.stage_s) if stats is not None else {}
     if encoder is not None:
         stages.update({f"encoder: {k}": v for k, v in encoder.timings.items()})
-    summary = {"checkpoint": str(weights), "videos": len(stats.frame_sizes) if stats else None, "frames": frames,
-               "dropped_frames": stats.dropped if stats else None,
-               "seconds": round(loop, 3), "startup_seconds": round(startup, 3), "command_seconds": round(wall, 3),
-               "fps": round(frames / loop, 3) if loop > 0 else None,
-               "command_fps": round(frames / wall, 3) if wall > 0 else None,
-               "model_fps": round(predictor.fps, 3), "latency_ms": stats.latency_ms() if stats else None,
-               "maps": {v: {"frame_size": stats.frame_sizes[v], "map_size": stats.map_shapes[v],
-                            "scale": round(stats.frame_sizes[v][1] / stats.map_shapes[v][1], 6)}
-                        for v in stats.map_shapes} if stats else {},
-               "stage_seconds": {k: round(v, 3) for k, v in stages.items()},
-               "encoder_hash": enc_hash, "cache": str(cache_dir) if cache_dir else None,
-               "predict": cfg.predict.model_dump(mode="json")}
-    (out / "predict.json").write_text(json.dumps(summary, indent=2) + "\n")
-    dropped = f", {stats.dropped} live frames skipped" if stats and stats.dropped else ""
-    say(f"predicted {frames} frames of {summary['videos']} video(s) in {loop:.1f} s "
-        f"({summary['fps']} frames/s end to end, model head {predictor.fps:.1f} frames/s{dropped}) into {out}")
+    return {"checkpoint": str(weights), "videos": len(stats.frame_sizes) if stats else None, "frames": frames,
+            "dropped_frames": stats.dropped if stats else None,
+            "seconds": round(loop, 3), "startup_seconds": round(startup, 3), "command_seconds": round(wall, 3),
+            "fps": round(frames / loop, 3) if loop > 0 else None,
+            "command_fps": round(frames / wall, 3) if wall > 0 else None,
+            "model_fps": round(predictor.fps, 3), "latency_ms": stats.latency_ms() if stats else None,
+            "maps": {v: {"frame_size": stats.frame_sizes[v], "map_size": stats.map_shapes[v],
+                         "scale": round(stats.frame_sizes[v][1] / stats.map_shapes[v][1], 6)}
+                     for v in stats.map_shapes} if stats else {},
+            "stage_seconds": {k: round(v, 3) for k, v in stages.items()},
+            "encoder_hash": enc_hash, "cache": str(cache_dir) if cache_dir else None,
+            "predict": cfg.predict.model_dump(mode="json")}
