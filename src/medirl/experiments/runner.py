@@ -497,27 +497,11 @@ class BenchmarkRunner:
 
     def _run_once(self) -> BenchmarkResult:
         """Run every step of the plan on the datasets' splits (or this runner's fold)."""
-        from medirl.experiments.split_scoring import (
-            MedirlSource,
-            baseline_source,
-            evaluate_split,
-            read_prepared_split,
-            video_frame_size,
-        )
-        from medirl.model.checkpoint import load_checkpoint
-        from medirl.model.predict import PredictionWriter, check_features
-
         cfg = self.config
         published = self.published_values()  # a bad file fails before any training
         create_run_dir(self.out, cfg, name=f"benchmark {cfg.name}")
         self.steps = []
-        # 1. training runs: (model, train dataset) -> run folder
-        runs: dict[tuple[str, str], Path] = {}
-        for spec in cfg.train:
-            rd = self.resolve(spec)
-            for m in self.learned_models():
-                if m.checkpoint is None:
-                    runs[(m.name, spec.key)] = self._train(m, rd)
+        runs = self._train_all()
         tables: dict[str, ResultTable] = {}
         all_frames: dict[str, pd.DataFrame] = {}
         index: dict[str, Any] = {"benchmark": cfg.name, "description": cfg.description, "metrics": cfg.metrics,
@@ -526,85 +510,138 @@ class BenchmarkRunner:
                                  "published_skipped": self.published_skipped(published)}
         cross: list[pd.DataFrame] = []
         for spec in cfg.test:
-            rd = self.resolve(spec)
-            ds = self.open(rd)
-            prepared = self._prepare(rd)
-            split = read_prepared_split(prepared, spec.split, cfg.frames, max_frames_per_video=cfg.max_frames_per_video)
-            maps_cfg = cfg.medirl.maps
-            if maps_cfg.exclude_irrelevant:
-                from medirl.experiments.split_scoring import IrrelevantExclusion, exclude_irrelevant
-
-                if not maps_cfg.irrelevant_classes:
-                    raise ValueError("medirl.maps.exclude_irrelevant needs medirl.maps.irrelevant_classes")
-                split = exclude_irrelevant(ds, split, IrrelevantExclusion(
-                    tuple(maps_cfg.irrelevant_classes), maps_cfg.max_irrelevant_fraction, maps_cfg.sigma_px))
-            if not any(split.selected.values()):
-                raise ValueError(f"test dataset {spec.key!r}: no frames to score in split {spec.split!r} "
-                                 f"(frames={cfg.frames}; excluded: {split.excluded})")
-            train_mean = np.load(prepared / "mean_map_train.npy")
-            if not train_mean.sum() > 0:
-                train_mean = self._fallback_mean(runs)
-            sources: list[Any] = []
-            names: dict[str, tuple[str, str]] = {}  # source name -> (model, train dataset)
-            writers: list[Any] = []
-            cache = None
-            sizes = {v: video_frame_size(ds, v) for v in split.videos if split.selected.get(v)}
-            for m in cfg.models:
-                if m.kind == "baseline":
-                    sources.append(baseline_source(m.baseline or m.name, m.name, train_mean, **m.options))
-                    names[m.name] = (m.name, "")
-                    continue
-                checkpoints = ({"": Path(m.checkpoint)} if m.checkpoint is not None
-                               else {d: runs[(m.name, d)] for d in (s.key for s in cfg.train)})
-                wanted = checkpoints if cfg.cross_dataset else dict([self._in_domain(checkpoints, spec.key)])
-                vcfg = variant_config(cfg.medirl, m)
-                if cache is None:
-                    cache = self._encode(rd, [v for v in split.videos if split.selected.get(v)], vcfg)
-                for train_key, ckpt in wanted.items():
-                    model, card = load_checkpoint(ckpt)
-                    try:
-                        check_features(ckpt, card, model, cache.hash, cache.channels, cache.groups)
-                    except ValueError as exc:
-                        raise ValueError(f"{exc}; the benchmark's perception config must match training") from None
-                    writer = None
-                    in_domain = train_key == self._in_domain(checkpoints, spec.key)[0]
-                    if cfg.write_predictions and in_domain:
-                        pred_dir = self.out / spec.key / "predictions" / m.name
-                        overlay = set([v for v in split.videos if split.selected.get(v)][:cfg.overlay_videos])
-                        writer = _OverlayWriter(PredictionWriter(pred_dir, vcfg.predict), vcfg.predict, overlay)
-                        writers.append(writer)
-                    sname = m.name if in_domain else f"{m.name}@{train_key}"
-                    sources.append(MedirlSource(sname, model, cache, vcfg.predict, writer, sizes))
-                    names[sname] = (m.name, train_key)
-            step = Step("evaluate", f"{spec.key} {spec.split}", str(self.out / spec.key), "run",
-                        f"{sum(len(v) for v in split.selected.values())} frames x {len(sources)} models")
-            self.steps.append(step)
-            tic = time.perf_counter()
-            try:
-                result = evaluate_split(ds, split, sources, spec.key, cfg.medirl.eval,
-                                        self._bar(f"evaluate {spec.key}"),
-                                        encoded_tasks=cache.frame_tasks if cache is not None else None)
-            finally:
-                for w in writers:
-                    w.close()
-            step.seconds = round(time.perf_counter() - tic, 2)
-            frames = result.frames
-            frames["train_dataset"] = frames["model"].map({k: v[1] for k, v in names.items()})
-            frames["variant"] = frames["model"].map({k: v[0] for k, v in names.items()})
-            folder = self.out / spec.key
-            folder.mkdir(parents=True, exist_ok=True)
-            frames.to_csv(folder / "frames.csv", index=False)
-            all_frames[spec.key] = frames
-            test_info: dict[str, Any] = {"frames_csv": str(folder / "frames.csv"), "prepared": str(prepared),
-                                         "root": str(rd.root), "loader": spec.name, "options": dict(spec.options),
-                                         "split": spec.split,
-                                         "excluded": result.excluded, "videos": result.n_videos,
-                                         "model_seconds": result.model_seconds, "tables": {},
-                                         "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)
-                                                         for m in self.learned_models() if cfg.write_predictions}}
-            split_text = spec.split if self.fold is None else f"{spec.split} (fold {self.fold[0]} of {self.fold[1]})"
-            self._tabulate(spec, frames, published, tables, test_info, split_text, index, cross)
+            all_frames[spec.key] = self._run_test(spec, runs, published, tables, index, cross)
         return self._conclude(index, tables, all_frames, cross)
+
+    def _train_all(self) -> dict[tuple[str, str], Path]:
+        """Train (or reuse) each learned model without a checkpoint on each train dataset.
+
+        Returns ``{(model, train dataset key): run folder}``.
+        """
+        runs: dict[tuple[str, str], Path] = {}
+        for spec in self.config.train:
+            rd = self.resolve(spec)
+            for m in self.learned_models():
+                if m.checkpoint is None:
+                    runs[(m.name, spec.key)] = self._train(m, rd)
+        return runs
+
+    def _run_test(self, spec: DatasetSpec, runs: dict[tuple[str, str], Path], published: pd.DataFrame | None,
+                  tables: dict[str, ResultTable], index: dict[str, Any], cross: list[pd.DataFrame]) -> pd.DataFrame:
+        """Score every model on one test dataset into ``OUT/<test>/frames.csv`` and its tables; returns the frames."""
+        cfg = self.config
+        rd = self.resolve(spec)
+        ds = self.open(rd)
+        prepared = self._prepare(rd)
+        split = self._test_split(spec, ds, prepared)
+        train_mean = np.load(prepared / "mean_map_train.npy")
+        if not train_mean.sum() > 0:
+            train_mean = self._fallback_mean(runs)
+        sources, names, writers, cache = self._map_sources(spec, rd, ds, split, runs, train_mean)
+        result = self._evaluate(spec, ds, split, sources, writers, cache)
+        frames = result.frames
+        frames["train_dataset"] = frames["model"].map({k: v[1] for k, v in names.items()})
+        frames["variant"] = frames["model"].map({k: v[0] for k, v in names.items()})
+        folder = self.out / spec.key
+        folder.mkdir(parents=True, exist_ok=True)
+        frames.to_csv(folder / "frames.csv", index=False)
+        test_info: dict[str, Any] = {"frames_csv": str(folder / "frames.csv"), "prepared": str(prepared),
+                                     "root": str(rd.root), "loader": spec.name, "options": dict(spec.options),
+                                     "split": spec.split,
+                                     "excluded": result.excluded, "videos": result.n_videos,
+                                     "model_seconds": result.model_seconds, "tables": {},
+                                     "predictions": {m.name: str(self.out / spec.key / "predictions" / m.name)
+                                                     for m in self.learned_models() if cfg.write_predictions}}
+        split_text = spec.split if self.fold is None else f"{spec.split} (fold {self.fold[0]} of {self.fold[1]})"
+        self._tabulate(spec, frames, published, tables, test_info, split_text, index, cross)
+        return frames
+
+    def _test_split(self, spec: DatasetSpec, ds: Any, prepared: Path) -> Any:
+        """The frames of ``spec.split`` to score (a split_scoring ``PreparedSplit``), less irrelevant ones when configured."""
+        from medirl.experiments.split_scoring import read_prepared_split
+
+        cfg = self.config
+        split = read_prepared_split(prepared, spec.split, cfg.frames, max_frames_per_video=cfg.max_frames_per_video)
+        maps_cfg = cfg.medirl.maps
+        if maps_cfg.exclude_irrelevant:
+            from medirl.experiments.split_scoring import IrrelevantExclusion, exclude_irrelevant
+
+            if not maps_cfg.irrelevant_classes:
+                raise ValueError("medirl.maps.exclude_irrelevant needs medirl.maps.irrelevant_classes")
+            split = exclude_irrelevant(ds, split, IrrelevantExclusion(
+                tuple(maps_cfg.irrelevant_classes), maps_cfg.max_irrelevant_fraction, maps_cfg.sigma_px))
+        if not any(split.selected.values()):
+            raise ValueError(f"test dataset {spec.key!r}: no frames to score in split {spec.split!r} "
+                             f"(frames={cfg.frames}; excluded: {split.excluded})")
+        return split
+
+    def _map_sources(self, spec: DatasetSpec, rd: ResolvedDataset, ds: Any, split: Any,
+                     runs: dict[tuple[str, str], Path], train_mean: np.ndarray
+                     ) -> tuple[list[Any], dict[str, tuple[str, str]], list[Any], Any]:
+        """The baselines and the learned models' checkpoints (every train dataset's with ``cross_dataset``).
+
+        Returns the sources, ``{source name: (model, train dataset)}``, the prediction writers
+        to close, and the test videos' feature cache (None without learned models).
+        """
+        from medirl.experiments.split_scoring import MedirlSource, baseline_source, video_frame_size
+        from medirl.model.checkpoint import load_checkpoint
+        from medirl.model.predict import PredictionWriter, check_features
+
+        cfg = self.config
+        sources: list[Any] = []
+        names: dict[str, tuple[str, str]] = {}
+        writers: list[Any] = []
+        cache = None
+        videos = [v for v in split.videos if split.selected.get(v)]
+        sizes = {v: video_frame_size(ds, v) for v in videos}
+        for m in cfg.models:
+            if m.kind == "baseline":
+                sources.append(baseline_source(m.baseline or m.name, m.name, train_mean, **m.options))
+                names[m.name] = (m.name, "")
+                continue
+            checkpoints = ({"": Path(m.checkpoint)} if m.checkpoint is not None
+                           else {d: runs[(m.name, d)] for d in (s.key for s in cfg.train)})
+            wanted = checkpoints if cfg.cross_dataset else dict([self._in_domain(checkpoints, spec.key)])
+            vcfg = variant_config(cfg.medirl, m)
+            if cache is None:
+                cache = self._encode(rd, videos, vcfg)
+            for train_key, ckpt in wanted.items():
+                model, card = load_checkpoint(ckpt)
+                try:
+                    check_features(ckpt, card, model, cache.hash, cache.channels, cache.groups)
+                except ValueError as exc:
+                    raise ValueError(f"{exc}; the benchmark's perception config must match training") from None
+                writer = None
+                in_domain = train_key == self._in_domain(checkpoints, spec.key)[0]
+                if cfg.write_predictions and in_domain:
+                    pred_dir = self.out / spec.key / "predictions" / m.name
+                    writer = _OverlayWriter(PredictionWriter(pred_dir, vcfg.predict), vcfg.predict,
+                                            set(videos[:cfg.overlay_videos]))
+                    writers.append(writer)
+                sname = m.name if in_domain else f"{m.name}@{train_key}"
+                sources.append(MedirlSource(sname, model, cache, vcfg.predict, writer, sizes))
+                names[sname] = (m.name, train_key)
+        return sources, names, writers, cache
+
+    def _evaluate(self, spec: DatasetSpec, ds: Any, split: Any, sources: list[Any], writers: list[Any],
+                  cache: Any) -> Any:
+        """The evaluate step: every source on the split (a split_scoring ``EvaluationRun``); closes ``writers``."""
+        from medirl.experiments.split_scoring import evaluate_split
+
+        cfg = self.config
+        step = Step("evaluate", f"{spec.key} {spec.split}", str(self.out / spec.key), "run",
+                    f"{sum(len(v) for v in split.selected.values())} frames x {len(sources)} models")
+        self.steps.append(step)
+        tic = time.perf_counter()
+        try:
+            result = evaluate_split(ds, split, sources, spec.key, cfg.medirl.eval,
+                                    self._bar(f"evaluate {spec.key}"),
+                                    encoded_tasks=cache.frame_tasks if cache is not None else None)
+        finally:
+            for w in writers:
+                w.close()
+        step.seconds = round(time.perf_counter() - tic, 2)
+        return result
 
     def _in_domain(self, checkpoints: dict[str, Path], test_key: str) -> tuple[str, Path]:
         """The checkpoint of the main table: trained on the test dataset itself, else on the first train dataset."""
