@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from medirl.config.root import MedirlConfig
 from medirl.core.config import ConfigError, build_config
-from medirl.core.tasks import TASKS
+from medirl.core.tasks import TASKS, f_task
 from medirl.data.synthetic import SyntheticConfig
 from medirl.data.synthetic.checks import brake_light_attention
 from medirl.data.synthetic.drivers import WEIGHTS, _line_x
@@ -30,7 +30,7 @@ from medirl.data.synthetic.generate import (
     generate_dataset,
     render_video,
 )
-from medirl.data.synthetic.render import BRAKE_LIT_RGB, BRAKE_UNLIT_RGB, f_task
+from medirl.data.synthetic.render import BRAKE_LIT_RGB, BRAKE_UNLIT_RGB
 
 SMALL = SyntheticConfig(duration_s=(2.0, 3.0), drivers=3)
 

@@ -14,6 +14,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from medirl.core.tasks import f_task
 from medirl.data.synthetic.scene import Scene, lane_of
 
 #: RGB of a lit brake light (bright, saturated: HSV S ~ 220, V ~ 250).
@@ -170,13 +171,6 @@ def _paint(part: str, body: tuple[int, int, int]) -> tuple[int, ...]:
              "tyre": np.array((22, 22, 24), np.float32), "plate": np.array((222, 222, 210), np.float32),
              "glass": np.array((42, 52, 66), np.float32)}
     return tuple(int(c) for c in table[part])
-
-
-def f_task(lane_change: bool, signal: bool) -> str:
-    """The paper's task rule: merging-in if c = 1, braking if c = 0 and a signal, else lane-keeping."""
-    if lane_change:
-        return "merging_in"
-    return "braking" if signal else "lane_keeping"
 
 
 #: A lamp painted after lighting and weather: (clipped box, RGB, owner id in the id map).
