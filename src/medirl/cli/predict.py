@@ -266,10 +266,15 @@ def _predict_frames(sources: Iterator[Any], total: int | None, live: bool, out: 
     from medirl.model.predict import PredictionWriter
     from medirl.model.stream import predict_sources
 
-    def featurise(chunk: list[Any], small: list[Any]) -> Any:
+    def featurise(chunk: list[Any], prepared: list[Any]) -> Any:
         if cache is not None:
             return cache.read(chunk[0].video, [f.index for f in chunk])
-        return encoder.encode_frames(chunk, small=small)
+        return encoder.encode_frames(chunk, small=[p[0] for p in prepared], detected=[p[1] for p in prepared])
+
+    def prepare(frame: Any, live: bool) -> tuple[Any, Any]:
+        # in the reader thread: the resize to the model's input and, but for live input (whose frames
+        # may be dropped), the keyframes' detections, while the main thread encodes earlier frames
+        return encoder.resize(frame.image), None if live else encoder.detect_ahead(frame.index, frame.image)
 
     with PredictionWriter(out, cfg.predict) as writer, \
             tqdm(total=total, desc="predict", unit="frame", disable=live or None) as bar:
@@ -285,9 +290,7 @@ def _predict_frames(sources: Iterator[Any], total: int | None, live: bool, out: 
         try:
             stats = predict_sources(sources, featurise, predictor, writer, batch=cfg.perception.batch_size,
                                     start_px=start_px, reset=encoder.reset if encoder is not None else None,
-                                    on_frame=on_frame,
-                                    # the resize to the model's input runs in the reader thread
-                                    prepare=(lambda f: encoder.resize(f.image)) if encoder is not None else None)
+                                    on_frame=on_frame, prepare=prepare if encoder is not None else None)
         except KeyboardInterrupt:
             if not live:
                 raise

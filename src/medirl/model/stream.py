@@ -216,13 +216,13 @@ def predict_sources(
     start_px: tuple[float, float] | None = None,
     reset: Callable[[], None] | None = None,
     on_frame: Callable[[str, FramePrediction, float], None] | None = None,
-    prepare: Callable[[Frame], Any] | None = None,
+    prepare: Callable[[Frame, bool], Any] | None = None,
 ) -> StreamStats:
     """Predict every frame of ``sources`` into ``writer`` (a :class:`~medirl.model.predict.PredictionWriter`).
 
     ``featurise(frames, prepared)`` turns consecutive frames into a batched feature stack (the
-    encoder or a cache), with what ``prepare(frame)`` made of each in the reader thread (None
-    without it); ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one
+    encoder or a cache), with what ``prepare(frame, live)`` made of each in the reader thread (None
+    without it; ``live``: the source may drop frames, so nothing may depend on their order); ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one
     frame at a time. ``on_frame(video, prediction, latency_s)`` runs in the main thread as
     each frame's fixations are known. The writer runs in its own thread.
     """
@@ -247,10 +247,11 @@ def _predict_source(
     source: FrameSource, featurise: Callable[[list[Frame], list[Any]], FeatureStack], predictor: Predictor,
     writer: BackgroundWriter, stats: StreamStats, batch: int, start_px: tuple[float, float] | None,
     reset: Callable[[], None] | None, on_frame: Callable[[str, FramePrediction, float], None] | None,
-    map_size: str, prepare: Callable[[Frame], Any] | None,
+    map_size: str, prepare: Callable[[Frame, bool], Any] | None,
 ) -> None:
-    reader = FrameReader(source.frames, capacity=2 * batch, drop=source.live and predictor.config.live_drop_frames,
-                         prepare=prepare)
+    live = source.live
+    reader = FrameReader(source.frames, capacity=2 * batch, drop=live and predictor.config.live_drop_frames,
+                         prepare=None if prepare is None else (lambda frame: prepare(frame, live)))
     per_batch = 1 if source.live else batch
     try:
         first = reader.get()

@@ -19,6 +19,7 @@ median ratio of point distances, Kalal et al. 2010).
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Protocol
@@ -312,6 +313,8 @@ class KeyframeTracker:
         self.detector = detector
         self.interval = interval
         self.match_iou = match_iou
+        # one detector network, called from a reader thread (ahead) and this one: never at once
+        self._detect_lock = threading.Lock()
         self.reset()
 
     def reset(self) -> None:
@@ -346,7 +349,9 @@ class KeyframeTracker:
         fresh = {i: detected[i] for i in keys if detected is not None and detected[i] is not None}
         todo = [i for i in keys if i not in fresh]
         if todo:
-            fresh.update(zip(todo, self.detector.detect([raw[i] for i in todo], shape), strict=True))
+            with self._detect_lock:
+                found = self.detector.detect([raw[i] for i in todo], shape)
+            fresh.update(zip(todo, found, strict=True))
         out: list[Detections] = []
         for i, rgb in enumerate(model_rgb):
             gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
@@ -363,7 +368,10 @@ class KeyframeTracker:
         For a reader thread that runs ahead of :meth:`update_batch` on a video read from its first
         frame without gaps, where frame ``index`` is the tracker's frame ``index``.
         """
-        return self.detector.detect([raw], shape)[0] if self.is_keyframe(index) else None
+        if not self.is_keyframe(index):
+            return None
+        with self._detect_lock:
+            return self.detector.detect([raw], shape)[0]
 
     def _propagate(self, gray: np.ndarray) -> Detections | None:
         if self._prev is None or self._prev_gray is None:

@@ -68,6 +68,9 @@ def export_session(backbone: Backbone, input_shape: tuple[int, int], threads: in
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
     options.inter_op_num_threads = 1
+    # idle ORT workers sleep instead of spinning: they would take the CPU that the reader, the
+    # detector and the writer threads need (medirl predict on 1080p: 20.7 -> 22.6 frames/s on 2 cores)
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     return ort.InferenceSession(buffer.getvalue(), options, providers=["CPUExecutionProvider"])
 
