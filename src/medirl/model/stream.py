@@ -88,7 +88,8 @@ class FrameReader:
         self._stopped = False
         self._error: BaseException | None = None
         self.dropped = 0
-        self.read_seconds = 0.0
+        self.read_seconds = 0.0  # decoding, s
+        self.prepare_seconds = 0.0  # ``prepare``, s
         self._thread = threading.Thread(target=self._run, name="medirl-reader", daemon=True)
         self._thread.start()
 
@@ -100,8 +101,9 @@ class FrameReader:
                 now = time.perf_counter()
                 if frame is None:
                     break
+                self.read_seconds += now - tic
                 prepared = self._prepare(frame) if self._prepare is not None and frame.image is not None else None
-                self.read_seconds += time.perf_counter() - tic
+                self.prepare_seconds += time.perf_counter() - now
                 with self._cond:
                     if self._drop and self._buffer:
                         self._buffer.popleft()
@@ -222,8 +224,9 @@ def predict_sources(
 
     ``featurise(frames, prepared)`` turns consecutive frames into a batched feature stack (the
     encoder or a cache), with what ``prepare(frame, live)`` made of each in the reader thread (None
-    without it; ``live``: the source may drop frames, so nothing may depend on their order); ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one
-    frame at a time. ``on_frame(video, prediction, latency_s)`` runs in the main thread as
+    without it; ``live``: the source may drop frames, so nothing may depend on their order);
+    ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one frame at a
+    time. ``on_frame(video, prediction, latency_s)`` runs in the main thread as
     each frame's fixations are known. The writer runs in its own thread.
     """
     cfg = predictor.config
@@ -312,6 +315,7 @@ def _predict_source(
         reader.close()
         stats.dropped += reader.dropped
         stats.stage_s["decode (reader thread)"] += reader.read_seconds
+        stats.stage_s["prepare (reader thread)"] += reader.prepare_seconds
 
 
 def _frame_size(video: str, frame: Frame) -> tuple[int, int]:
