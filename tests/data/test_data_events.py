@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from data_helpers import speed_profile, write_stops_dataset
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from medirl.cli.main import cli
 from medirl.data.config import DataConfig, EventsConfig
 from medirl.data.datasets import open_configured, open_dataset
 from medirl.data.events import clip_name, full_stop_windows, majority_task, select_events
@@ -109,17 +106,9 @@ def test_configured_events_and_their_errors(tmp_path: Path) -> None:
 
 
 def test_dreyeve_run_01_has_one_full_stop_in_scouts_real_speeds(scout_sample: Path, tmp_path: Path) -> None:
-    from test_data_scout import _video
+    from test_data_scout import run_01_stats
 
-    root = tmp_path / "dreyeve"
-    _video(root / "01" / "video_garmin.avi", 7500)
-    _video(root / "01" / "video_saliency.avi", 7500)
-    out = tmp_path / "stats.json"
-    result = CliRunner().invoke(cli, ["data", "stats", "--dataset", "dreyeve", "--root", str(root),
-                                      "--option", f"scout_annotations={scout_sample / 'DReyeVE'}",
-                                      "--set", "data.events.select=full_stops", "--json", str(out)])
-    assert result.exit_code == 0, result.output
-    stats = json.loads(out.read_text())
+    _, stats = run_01_stats(scout_sample, tmp_path, "--set", "data.events.select=full_stops")
     # run 01 stands once, at frames 2872..3168 (<= 1 km/h), after braking from 61 km/h at frame 2545
     assert stats["videos"] == {"train": 1, "val": 0, "test": 0} and stats["frames"]["train"] == 352
     assert stats["tasks_by_video"] == {"braking": 1}

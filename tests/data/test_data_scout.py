@@ -60,18 +60,25 @@ def _video(path: Path, n: int, size: tuple[int, int] = (18, 32)) -> None:
     writer.release()
 
 
-@pytest.mark.slow
-def test_dreyeve_run_01_has_all_three_tasks_with_scout_annotations(scout_sample: Path, tmp_path: Path) -> None:
+def run_01_stats(scout_sample: Path, tmp_path: Path, *args: str) -> tuple[str, dict]:
+    """`medirl data stats` on a format-faithful DR(eye)VE run 01 (7,500 tiny frames) with SCOUT's real sheet."""
     root = tmp_path / "dreyeve"
     _video(root / "01" / "video_garmin.avi", 7500)
     _video(root / "01" / "video_saliency.avi", 7500)
     out = tmp_path / "stats.json"
     result = CliRunner().invoke(cli, ["data", "stats", "--dataset", "dreyeve", "--root", str(root),
-                                      "--option", f"scout_annotations={scout_sample / 'DReyeVE'}", "--json", str(out)])
+                                      "--option", f"scout_annotations={scout_sample / 'DReyeVE'}", "--json", str(out),
+                                      *args])
     assert result.exit_code == 0, result.output
-    stats = json.loads(out.read_text())
+    return result.output, json.loads(out.read_text())
+
+
+@pytest.mark.slow
+def test_dreyeve_run_01_has_all_three_tasks_with_scout_annotations(scout_sample: Path, tmp_path: Path) -> None:
+    output, stats = run_01_stats(scout_sample, tmp_path)
+    root = tmp_path / "dreyeve"
     assert stats["tasks_by_frame"] == {"lane_keeping": 7063, "merging_in": 48, "braking": 389}
-    assert "task merging_in (frames)" in result.output
+    assert "task merging_in (frames)" in output
     ds = open_dataset("dreyeve", root, scout_annotations=scout_sample / "DReyeVE")
     video = ds.video("01")
     meta = video.meta_of(0)
