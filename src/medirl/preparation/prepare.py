@@ -100,32 +100,61 @@ def prepare_video(
     fixations_override: list[list[Fixation]] | None = None,
 ) -> tuple[VideoSummary, np.ndarray]:
     """Maps, mean map and important frames of one video; returns its summary and mean map."""
-    from medirl.maps import MeanMap, fixation_map_window, important_runs, kl_divergence
-
     shape = (int(data_cfg.map_size[0]), int(data_cfg.map_size[1]))
     n = len(video)
     summary = VideoSummary(
         name=video.name, split=split, frames=n, fps=float(video.fps), task=video.meta.task,
         has_scanpaths=bool(video.has_scanpaths),
     )
-    frames_iter = video.frames(load_image=False)
-    used: dict[int, Frame] = {}
-    points: list[np.ndarray] = [np.zeros((0, 2)) for _ in range(n)]
-    size: tuple[int, int] | None = getattr(video, "size", None)
-    has_gt = np.zeros(n, dtype=bool)
     maps_path = out / "maps" / f"{video.name}.npy"
     maps_path.parent.mkdir(parents=True, exist_ok=True)
     frame_maps = np.lib.format.open_memmap(maps_path, mode="w+", dtype=np.float32, shape=(n, *shape))
+    used, scaled, has_gt = _read_fixations_and_maps(video, shape, data_cfg, frame_maps, fix_writer, summary,
+                                                    fixations_override)
+    sources, video_mean = _frame_maps(scaled, used, has_gt, frame_maps, data_cfg, maps_cfg, reasons)
+    mean_dir = out / "mean_maps"
+    mean_dir.mkdir(parents=True, exist_ok=True)
+    np.save(mean_dir / f"{video.name}.npy", video_mean.astype(np.float32))
+    mask, kls, starts, length = _important_frames(frame_maps, video_mean, sources, maps_cfg)
+    for index in range(n):
+        kl = kls[index]
+        imp_writer.writerow([video.name, index, split, int(index in used), sources[index],
+                             "" if kl is None else f"{kl:.6f}", int(mask[index])])
+    summary.frames_used = len(used)
+    summary.important = int(mask.sum())
+    summary.samples = len(starts)
+    summary.map_sources = {s: sources.count(s) for s in ("fixations", "gt", "none", "excluded") if sources.count(s)}
+    with (out / "samples.csv").open("a", newline="") as fh:
+        w = csv.writer(fh)
+        for s in starts:
+            w.writerow([video.name, split, s, length])
+    del frame_maps
+    return summary, video_mean
+
+
+def _read_fixations_and_maps(
+    video: Video, shape: tuple[int, int], data_cfg: DataConfig, frame_maps: np.ndarray, fix_writer: Any,
+    summary: VideoSummary, fixations_override: list[list[Fixation]] | None,
+) -> tuple[set[int], list[np.ndarray], np.ndarray]:
+    """Pass 1 over ``video``: its fixations (to ``fix_writer``, counted in ``summary``) and the
+    ground-truth maps resized to ``shape`` as they stream by (into ``frame_maps``).
+
+    Returns the frame indices read, each frame's fixations ``[N, 2]`` in map pixels, and which
+    frames got a ground-truth map ``[T]``.
+    """
+    n = len(video)
+    used: set[int] = set()
+    points: list[np.ndarray] = [np.zeros((0, 2)) for _ in range(n)]
+    size: tuple[int, int] | None = getattr(video, "size", None)
+    has_gt = np.zeros(n, dtype=bool)
     observers: set[str] = set()
-    # pass 1: fixations per frame (cheap) and ground-truth maps resized as they stream by
-    for frame in frames_iter:
+    for frame in video.frames(load_image=False):
         if size is None:
             size = _frame_size(video, frame)
-        used[frame.index] = frame
+        used.add(frame.index)
         if fixations_override is not None:
             frame.fixations = list(fixations_override[frame.index])
-        pts = frame.fixation_points()
-        points[frame.index] = pts
+        points[frame.index] = frame.fixation_points()
         for f in frame.fixations:
             observers.add(f.observer)
             fix_writer.writerow([video.name, frame.index, f"{f.x:.3f}", f"{f.y:.3f}", f.observer,
@@ -140,7 +169,25 @@ def prepare_video(
         frame.gt_map = None
     if size is None and any(len(p) for p in points):
         raise ValueError(f"video {video.name!r}: fixations but no frame size known")
+    summary.observers = sorted(observers)
     scaled = [scale_points(p, size, shape) if len(p) and size is not None else np.zeros((0, 2)) for p in points]
+    return used, scaled, has_gt
+
+
+def _frame_maps(
+    scaled: list[np.ndarray], used: set[int], has_gt: np.ndarray, frame_maps: np.ndarray,
+    data_cfg: DataConfig, maps_cfg: MapsConfig, reasons: dict[str, int],
+) -> tuple[list[str], np.ndarray]:
+    """Pass 2: each read frame's map into ``frame_maps``, from the fixations in its window or its
+    ground-truth map (``data.map_source``); frames with neither are counted in ``reasons``.
+
+    Returns each frame's map source (``fixations``, ``gt``, ``none``, ``excluded``) and the
+    video's mean map.
+    """
+    from medirl.maps import MeanMap, fixation_map_window
+
+    n = len(scaled)
+    shape = (int(frame_maps.shape[1]), int(frame_maps.shape[2]))
     mean = MeanMap(shape)
     window = (int(maps_cfg.window[0]), int(maps_cfg.window[1]))
     sources: list[str] = ["excluded"] * n
@@ -148,7 +195,7 @@ def prepare_video(
         if index not in used:
             continue
         m: np.ndarray | None = None
-        has_fix = sum(len(scaled[k]) for k in range(max(0, index - maps_cfg.window[0]), min(n, index + maps_cfg.window[1] + 1))) > 0
+        has_fix = sum(len(scaled[k]) for k in range(max(0, index - window[0]), min(n, index + window[1] + 1))) > 0
         if data_cfg.map_source in ("auto", "fixations") and has_fix:
             m = fixation_map_window(scaled, index, window, shape, maps_cfg.sigma_px)
             sources[index] = "fixations"
@@ -162,10 +209,21 @@ def prepare_video(
         frame_maps[index] = m.astype(np.float32)
         mean.add(m)
     frame_maps.flush()
-    video_mean = mean.mean()
-    mean_dir = out / "mean_maps"
-    mean_dir.mkdir(parents=True, exist_ok=True)
-    np.save(mean_dir / f"{video.name}.npy", video_mean.astype(np.float32))
+    return sources, mean.mean()
+
+
+def _important_frames(
+    frame_maps: np.ndarray, video_mean: np.ndarray, sources: list[str], maps_cfg: MapsConfig,
+) -> tuple[np.ndarray, list[float | None], list[int], int]:
+    """Pass 3: the important frames (KL to the video's mean map >= ``maps.important_kl``) and the
+    training samples' starts among them.
+
+    Returns the mask ``[T]``, each frame's KL (None without a map), the sample starts and the
+    sample length.
+    """
+    from medirl.maps import important_runs, kl_divergence
+
+    n = len(sources)
     mask = np.zeros(n, dtype=bool)
     kls: list[float | None] = [None] * n
     for index in range(n):
@@ -180,21 +238,7 @@ def prepare_video(
         mask[0] = sources[0] in ("fixations", "gt")
         length = 1
     starts = important_runs(mask, length, maps_cfg.sequence_stride if n > 1 else None)
-    for index in range(n):
-        kl = kls[index]
-        imp_writer.writerow([video.name, index, split, int(index in used), sources[index],
-                             "" if kl is None else f"{kl:.6f}", int(mask[index])])
-    summary.frames_used = len(used)
-    summary.observers = sorted(observers)
-    summary.important = int(mask.sum())
-    summary.samples = len(starts)
-    summary.map_sources = {s: sources.count(s) for s in ("fixations", "gt", "none", "excluded") if sources.count(s)}
-    with (out / "samples.csv").open("a", newline="") as fh:
-        w = csv.writer(fh)
-        for s in starts:
-            w.writerow([video.name, split, s, length])
-    del frame_maps
-    return summary, video_mean
+    return mask, kls, list(starts), length
 
 
 def detect_fixations(ds: Dataset, gaze_cfg: GazeConfig) -> tuple[dict[str, list[list[Fixation]]], dict[str, Any]]:
