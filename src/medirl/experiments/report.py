@@ -350,7 +350,6 @@ def _choose_frames(frames: pd.DataFrame, model: str, per_group: int, group: str 
 def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Path, frames_per_group: int,
                         clip_frames: int) -> dict[str, list[Item]]:
     from medirl.data.datasets import open_dataset
-    from medirl.experiments.split_scoring import baseline_source
 
     parts: dict[str, list[Item]] = {k: [] for k, _ in SECTIONS}
     frames = pd.read_csv(info["frames_csv"])
@@ -375,18 +374,27 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
         human = {}
     model_paths = read_scanpaths_model(pred_dir / "fixations.csv") if pred_dir and (pred_dir / "fixations.csv").is_file() else {}
     shape = tuple(np.load(prepared / "mean_map_train.npy").shape)
-    # distributions over every scored frame: predicted fixations are in map pixels, human ones in
-    # frame pixels; both are put in map pixels
+    parts["distributions"] += _distribution_figures(name, ds, frames, human, model_paths, shape)
+    parts["maps"], parts["scanpaths"] = _frame_figures(ds, chosen, prepared, pred_dir, main, baselines, human,
+                                                       model_paths, shape)
+    if pred_dir is not None:
+        for mp4 in sorted(pred_dir.glob("*_overlay.mp4")):
+            gif = gif_from_video(mp4, clip_frames)
+            if gif is not None:
+                parts["clips"].append(Figure(gif, f"{name}: {mp4.name} (first {clip_frames} frames)", "image/gif"))
+    return parts
+
+
+def _distribution_figures(name: str, ds: Any, frames: pd.DataFrame, human: dict[tuple[str, int], dict[str, np.ndarray]],
+                          model_paths: dict[tuple[str, int], np.ndarray], shape: tuple[int, ...]) -> list[Item]:
+    """Fixations per frame and saccade lengths, human against MEDIRL, over every scored frame.
+
+    Predicted fixations are in map pixels, human ones in frame pixels; both are put in map pixels.
+    """
+    from medirl.experiments.split_scoring import video_frame_size
+
     scored = set(zip(frames["video"].astype(str), frames["frame"].astype(int), strict=True))
     sizes: dict[str, tuple[int, int]] = {}
-
-    def size_of(video: str) -> tuple[int, int]:
-        if video not in sizes:
-            from medirl.experiments.split_scoring import video_frame_size
-
-            sizes[video] = video_frame_size(ds, video)
-        return sizes[video]
-
     # fixations per frame: per observer and frame (human), per frame (MEDIRL); saccades along each
     # video's whole scanpath (a human fixation spanning frames counts once)
     h_counts: list[np.ndarray] = []
@@ -395,7 +403,9 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
     m_seq: dict[str, list[np.ndarray]] = {}
     for key in sorted(scored):
         if key in human:
-            fs = size_of(key[0])
+            if key[0] not in sizes:
+                sizes[key[0]] = video_frame_size(ds, key[0])
+            fs = sizes[key[0]]
             scale = np.array([shape[1] / fs[1], shape[0] / fs[0]])
             for obs, p in human[key].items():
                 h_counts.append(p * scale)
@@ -405,15 +415,26 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
             m_seq.setdefault(key[0], []).append(model_paths[key])
     h_paths = [_dedupe(np.concatenate(v)) for v in h_seq.values()]
     m_paths = [np.concatenate(v) for v in m_seq.values()]
+    out: list[Item] = []
     if m_counts and not h_counts:
-        parts["distributions"].append(Figure(
+        out.append(Figure(
             distributions_figure([], m_counts, [], m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
             f"{name}: {len(m_counts)} MEDIRL frames (no human scanpaths)"))
     if h_counts and m_counts:
-        parts["distributions"].append(Figure(
+        out.append(Figure(
             distributions_figure(h_counts, m_counts, h_paths, m_paths, f"pixels of the {shape[0]}x{shape[1]} map"),
             f"{name}: {len(h_counts)} human (observer, frame) and {len(m_counts)} MEDIRL frames; saccades along "
             f"{len(h_paths)} human and {len(m_paths)} MEDIRL video scanpaths"))
+    return out
+
+
+def _frame_figures(ds: Any, chosen: list[tuple[str, int, str]], prepared: Path, pred_dir: Path | None,
+                   main: str | None, baselines: list[Any], human: dict[tuple[str, int], dict[str, np.ndarray]],
+                   model_paths: dict[tuple[str, int], np.ndarray], shape: tuple[int, ...],
+                   ) -> tuple[list[Item], list[Item]]:
+    """The chosen frames' maps (ground truth, MEDIRL, each baseline) and scanpaths (MEDIRL against human)."""
+    from medirl.experiments.split_scoring import baseline_source
+
     train_mean = np.load(prepared / "mean_map_train.npy")
     sources = []
     for b in baselines:
@@ -422,6 +443,8 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
                                            **b.options))
         except ValueError as exc:
             log.warning("report: baseline %s skipped: %s", b.name, exc)
+    maps_items: list[Item] = []
+    scanpath_items: list[Item] = []
     for video, index, group in chosen:
         frame = ds.video(video).frame(index)
         if frame.image is None:
@@ -437,19 +460,14 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
             if out is not None:
                 maps[s.name] = out
         caption = f"{video} frame {index} ({group_label(group)})"
-        parts["maps"].append(Figure(maps_figure(image, np.asarray(gt), maps, caption), caption))
+        maps_items.append(Figure(maps_figure(image, np.asarray(gt), maps, caption), caption))
         if (video, index) in human or (video, index) in model_paths:
             fs = image.shape[:2]
             mp = model_paths.get((video, index), np.zeros((0, 2)))
             mp = mp * np.array([fs[1] / shape[1], fs[0] / shape[0]]) if len(mp) else mp
-            parts["scanpaths"].append(Figure(scanpath_figure(image, human.get((video, index), {}), mp, caption),
-                                              f"{caption}: MEDIRL (yellow, red square = first) vs human (white)"))
-    if pred_dir is not None:
-        for mp4 in sorted(pred_dir.glob("*_overlay.mp4")):
-            gif = gif_from_video(mp4, clip_frames)
-            if gif is not None:
-                parts["clips"].append(Figure(gif, f"{name}: {mp4.name} (first {clip_frames} frames)", "image/gif"))
-    return parts
+            scanpath_items.append(Figure(scanpath_figure(image, human.get((video, index), {}), mp, caption),
+                                         f"{caption}: MEDIRL (yellow, red square = first) vs human (white)"))
+    return maps_items, scanpath_items
 
 
 def build_report(run_dir: Path, out: Path, frames_per_group: int = 1, clip_frames: int = 30,
