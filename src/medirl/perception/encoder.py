@@ -176,7 +176,6 @@ class Encoder:
         ``small``: the frames already at the model size (:meth:`resize`, e.g. in a reader thread);
         ``detected``: the keyframes' detections made ahead (:meth:`detect_ahead`), None elsewhere.
         """
-        cfg = self.config
         bsz = len(images)
         if bsz == 0:
             raise ValueError("encode_images: no frames")
@@ -196,7 +195,46 @@ class Encoder:
         dets = self.tracker.update_batch(images, small, detected)
         t0 = self._tick("detect (keyframes) + track", t0)
 
-        # learned part: one backbone forward over the sharp and blurred frames together; without peripheral
+        x_grid, pooled_h, pooled_l, learned_near = self._learned_maps(small, blurred, dets)
+        t0 = self._tick("backbone + ROI pooling (+ depth net)", t0)
+
+        out_h = np.zeros((bsz, self.channels) + self.grid, dtype=np.float32)
+        out_l = np.zeros_like(out_h)
+        lane_change = np.zeros(bsz, dtype=np.int64)
+        signal = np.zeros(bsz, dtype=bool)
+        task = np.zeros(bsz, dtype=np.int64)
+        speed = np.full(bsz, np.nan, dtype=np.float32)
+        extras: list[FrameExtras] = []
+        for b in range(bsz):
+            det = dets[b]
+            est, lead, brake, near, sig = self._scene(small[b], det, None if learned_near is None else learned_near[b])
+            self._paint(out_h[b], out_l[b], x_grid[b], x_grid[bsz + b], pooled_h[b], pooled_l[b], det, est, lead,
+                        brake, near, sig)
+            lane_change[b] = est.lane_change
+            signal[b] = sig
+            label = tasks[b] if tasks is not None else None
+            task[b] = task_index(label if label is not None else f_task(est.lane_change, sig))
+            v = speeds[b] if speeds is not None else None
+            speed[b] = np.nan if v is None or not math.isfinite(float(v)) else float(v)
+            if keep_extras:
+                extras.append(FrameExtras(det, est, lead, brake, near, keyframes[b]))
+        self._tick("scene geometry + painting", t0)
+        return FeatureStack(
+            H=torch.from_numpy(out_h), L=torch.from_numpy(out_l), groups=dict(self.groups),
+            task=torch.from_numpy(task), speed_kmh=torch.from_numpy(speed),
+            lane_change=torch.from_numpy(lane_change), signal=torch.from_numpy(signal),
+            extras={"frames": extras} if keep_extras else {},
+        )
+
+    def _learned_maps(self, small: list[np.ndarray], blurred: list[np.ndarray], dets: list[Detections],
+                      ) -> tuple[np.ndarray, list[torch.Tensor], list[torch.Tensor], np.ndarray | None]:
+        """The learned part of ``B`` frames: backbone X on the grid ``[2B, Cx, n, m]`` (sharp, then
+        blurred), the instances' ROI pools of the sharp and the blurred maps ``[B, ...]`` each, and
+        the depth net's nearness ``[B, h, w]`` (None without one).
+        """
+        cfg = self.config
+        bsz = len(small)
+        # one backbone forward over the sharp and blurred frames together; without peripheral
         # blur (blur_factor 0) the blurred frames are the sharp ones, so one pass serves both
         if self.sigma_px > 0:
             fine = reduce_channels(self.backbone(self._normalise(small + blurred)), cfg.x_channels)  # [2B, Cx, h', w']
@@ -209,65 +247,50 @@ class Encoder:
         learned_near = None
         if self.depth_net is not None:
             learned_near = self.depth_net(self._normalise(small)).float().cpu().numpy()  # [B, h, w]
-        t0 = self._tick("backbone + ROI pooling (+ depth net)", t0)
+        return x_grid, pooled_h, pooled_l, learned_near
 
-        c = self.channels
-        out_h = np.zeros((bsz, c) + self.grid, dtype=np.float32)
-        out_l = np.zeros_like(out_h)
-        lane_change = np.zeros(bsz, dtype=np.int64)
-        signal = np.zeros(bsz, dtype=bool)
-        task = np.zeros(bsz, dtype=np.int64)
-        speed = np.full(bsz, np.nan, dtype=np.float32)
-        extras: list[FrameExtras] = []
+    def _scene(self, rgb: np.ndarray, det: Detections, learned_near: np.ndarray | None,
+               ) -> tuple[LaneEstimate, int | None, BrakeLightResult, np.ndarray, bool]:
+        """One frame's scene: lanes (tracked), lead vehicle, its brake lights (tracked), nearness
+        ``[h, w]`` (the depth net's, else from the lane horizon and boxes) and the traffic signal."""
+        cfg = self.config
+        est = self.lanes.update(rgb, exclude_boxes=det.boxes)
+        lead = select_lead_vehicle(det, est, self.shape, min_score=cfg.lead_min_score)
+        brake = self.brakes.update(rgb, det, lead)
+        near = learned_near if learned_near is not None else depth_map(
+            self.shape, est.horizon_y, det, min_score=cfg.depth.vehicle_min_score)
+        return est, lead, brake, near, signal_present(det, cfg.signal_min_score)
+
+    def _paint(self, out_h: np.ndarray, out_l: np.ndarray, x_sharp: np.ndarray, x_blurred: np.ndarray,
+               roi_sharp: torch.Tensor, roi_blurred: torch.Tensor, det: Detections, est: LaneEstimate,
+               lead: int | None, brake: BrakeLightResult, near: np.ndarray, sig: bool) -> None:
+        """Fill one frame's sharp ``out_h`` and blurred ``out_l`` ``[C, n, m]``: X, Y (instances painted
+        by nearness), Z = Y * lambda * D + Y, and the geometry G M U D S (blurred for ``out_l``)."""
+        cfg = self.config
         g = self.groups
-        for b in range(bsz):
-            det = dets[b]
-            est = self.lanes.update(small[b], exclude_boxes=det.boxes)
-            lead = select_lead_vehicle(det, est, self.shape, min_score=cfg.lead_min_score)
-            brake = self.brakes.update(small[b], det, lead)
-            if learned_near is not None:
-                near = learned_near[b]
+        d_grid = pool_to_grid(near, self.grid, "mean")
+        priority = near_of_boxes(det.boxes, near)
+        y_h = paint_instances(roi_sharp.float().cpu().numpy(), det.boxes, priority, self.shape, self.grid)
+        y_l = paint_instances(roi_blurred.float().cpu().numpy(), det.boxes, priority, self.shape, self.grid)
+        geo = np.zeros((5,) + self.grid, dtype=np.float32)  # G M U D S
+        geo[0] = pool_to_grid(lane_mask(est, self.shape), self.grid, "max")
+        if lead is not None:
+            if det.masks is not None:
+                geo[1] = pool_to_grid(det.masks[lead].astype(np.float32), self.grid, "mean")
             else:
-                near = depth_map(self.shape, est.horizon_y, det, min_score=cfg.depth.vehicle_min_score)
-            d_grid = pool_to_grid(near, self.grid, "mean")
-            priority = near_of_boxes(det.boxes, near)
-            y_h = paint_instances(pooled_h[b].float().cpu().numpy(), det.boxes, priority, self.shape, self.grid)
-            y_l = paint_instances(pooled_l[b].float().cpu().numpy(), det.boxes, priority, self.shape, self.grid)
-            geo = np.zeros((5,) + self.grid, dtype=np.float32)  # G M U D S
-            geo[0] = pool_to_grid(lane_mask(est, self.shape), self.grid, "max")
-            if lead is not None:
-                if det.masks is not None:
-                    geo[1] = pool_to_grid(det.masks[lead].astype(np.float32), self.grid, "mean")
-                else:
-                    geo[1] = paint_boxes(det.boxes[lead:lead + 1], np.ones(1), self.shape, self.grid, soft=True)[0]
-            geo[2] = pool_to_grid(brake.mask.astype(np.float32), self.grid, "max")
-            geo[3] = d_grid
-            sig = signal_present(det, cfg.signal_min_score)
-            geo[4] = float(sig)
-            out_h[b, g["X"]] = x_grid[b]
-            out_h[b, g["Y"]] = y_h
-            out_h[b, g["Z"]] = depth_amplified(y_h, d_grid, cfg.z_lambda)
-            out_h[b, g["G"].start:] = geo
-            geo_l = blur_grid(geo, self.sigma_cells)
-            out_l[b, g["X"]] = x_grid[bsz + b]
-            out_l[b, g["Y"]] = y_l
-            out_l[b, g["Z"]] = depth_amplified(y_l, geo_l[3], cfg.z_lambda)
-            out_l[b, g["G"].start:] = geo_l
-            lane_change[b] = est.lane_change
-            signal[b] = sig
-            label = tasks[b] if tasks is not None else None
-            task[b] = task_index(label if label is not None else f_task(est.lane_change, sig))
-            v = speeds[b] if speeds is not None else None
-            speed[b] = np.nan if v is None or not math.isfinite(float(v)) else float(v)
-            if keep_extras:
-                extras.append(FrameExtras(det, est, lead, brake, near, keyframes[b]))
-        self._tick("scene geometry + painting", t0)
-        return FeatureStack(
-            H=torch.from_numpy(out_h), L=torch.from_numpy(out_l), groups=dict(g),
-            task=torch.from_numpy(task), speed_kmh=torch.from_numpy(speed),
-            lane_change=torch.from_numpy(lane_change), signal=torch.from_numpy(signal),
-            extras={"frames": extras} if keep_extras else {},
-        )
+                geo[1] = paint_boxes(det.boxes[lead:lead + 1], np.ones(1), self.shape, self.grid, soft=True)[0]
+        geo[2] = pool_to_grid(brake.mask.astype(np.float32), self.grid, "max")
+        geo[3] = d_grid
+        geo[4] = float(sig)
+        out_h[g["X"]] = x_sharp
+        out_h[g["Y"]] = y_h
+        out_h[g["Z"]] = depth_amplified(y_h, d_grid, cfg.z_lambda)
+        out_h[g["G"].start:] = geo
+        geo_l = blur_grid(geo, self.sigma_cells)
+        out_l[g["X"]] = x_blurred
+        out_l[g["Y"]] = y_l
+        out_l[g["Z"]] = depth_amplified(y_l, geo_l[3], cfg.z_lambda)
+        out_l[g["G"].start:] = geo_l
 
     def encode_frames(self, frames: Sequence[Frame], keep_extras: bool = False,
                       small: Sequence[np.ndarray] | None = None,
