@@ -39,6 +39,17 @@ def small_root(tmp_path: Path) -> Path:
 SETS = ["--set", "data.map_size=[32,48]", "--set", "maps.sigma_px=2", "--set", "maps.sequence_length=2"]
 
 
+def test_prepare_records_the_absolute_root_of_a_relative_one(small_root: Path, tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(small_root.parent)
+    result = CliRunner().invoke(cli, ["data", "prepare", "--dataset", "generic", "--root", small_root.name,
+                                      "--out", "prepared", *SETS])
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "prepared"
+    assert load_config([out / "config.yaml"]).data.root == str(small_root.resolve())
+    assert json.loads((out / "index.json").read_text())["root"] == str(small_root.resolve())
+
+
 def test_prepare_cli_outputs_and_important_frames(small_root: Path, tmp_path: Path) -> None:
     out = tmp_path / "prepared"
     result = CliRunner().invoke(cli, ["data", "prepare", "--dataset", "generic", "--root", str(small_root), "--out", str(out), *SETS])

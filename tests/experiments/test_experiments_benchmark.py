@@ -195,3 +195,13 @@ def test_cross_validation_scores_every_video_once_by_the_fold_that_did_not_see_i
         trained = json.loads((run / "prepared" / "splits.json").read_text())
         tested = set(frames[frames.fold == k].video.unique())
         assert not tested & set(trained["train"]) and not tested & set(trained["val"])
+
+
+def test_root_paths_are_made_absolute(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from medirl.cli.benchmark import parse_roots
+
+    monkeypatch.chdir(tmp_path)
+    assert parse_roots(("bdda = data/bdda", f"eyecar={tmp_path}")) == {
+        "bdda": str(tmp_path.resolve() / "data" / "bdda"), "eyecar": str(tmp_path.resolve())}
+    with pytest.raises(Exception, match="expected LABEL=PATH"):
+        parse_roots(("data/bdda",))

@@ -18,7 +18,7 @@ def dataset_options(func: F) -> F:
         help="Loader option, e.g. --option observers=non_drivers (deng2016), --option frames=DIR (eyecar); repeatable.",
     )(func)
     func = click.option(
-        "--root", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
+        "--root", type=click.Path(exists=True, file_okay=False, resolve_path=True, path_type=Path), default=None,
         help="Dataset root folder (default: data.root of the config).",
     )(func)
     func = click.option(

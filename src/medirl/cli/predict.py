@@ -111,7 +111,8 @@ def _live_source(spec: str, size: tuple[int, int] | None, fps: float | None) -> 
 @click.option("--frames", "frames_dir", type=click.Path(exists=True, file_okay=False, path_type=Path),
               help="A folder of frame images of one video (numbered files in number order, else by name).")
 @click.option("--dataset", "dataset_name", help="Dataset loader name (with --root), e.g. deng2016, dreyeve, synthetic.")
-@click.option("--root", type=click.Path(exists=True, file_okay=False, path_type=Path), help="The dataset's root folder.")
+@click.option("--root", type=click.Path(exists=True, file_okay=False, resolve_path=True, path_type=Path),
+              help="The dataset's root folder.")
 @click.option("--split", default=None, type=click.Choice(["train", "val", "test"]),
               help="Predict only this split of the dataset (default: every frame).")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Output folder.")
