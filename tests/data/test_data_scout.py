@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from data_helpers import write_video
 
 from medirl.cli.main import cli
 from medirl.data.datasets import open_dataset
@@ -17,6 +18,7 @@ from medirl.data.datasets.dreyeve import read_gaze_table
 from medirl.data.datasets.scout import (
     BRAKING_ACC,
     read_vehicle_sheet,
+    scout_excluded_videos,
     scout_frame_meta,
 )
 
@@ -104,3 +106,30 @@ def test_bad_sheet_is_named(tmp_path: Path) -> None:
     pd.DataFrame({"frame": [0, 1.5], "speed": [3.0, 4.0], "lat action": [None, None], "acc": [0.0, -2.0]}).to_excel(path)
     with pytest.raises(ValueError, match=r"7\.xlsx, row 3"):
         read_vehicle_sheet(path, 0)
+
+
+def test_bdda_leaves_out_scouts_excluded_videos(scout_sample: Path, tmp_path: Path) -> None:
+    """SCOUT's real exclude_videos.json (BDD-A): training 60 and test 1 are in it, training 5 is not."""
+    excluded = scout_excluded_videos(scout_sample / "BDD-A")
+    # 140 ids in the file; validation lists 1922, 1925, 1928, 1981 and 1992 twice
+    assert {k: len(v) for k, v in excluded.items()} == {"training": 27, "validation": 96, "test": 12}
+    assert "60" in excluded["training"] and "1" in excluded["test"] and "5" not in excluded["training"]
+    root = tmp_path / "BDDA"
+    frames = [np.full((18, 32, 3), 40 * k, np.uint8) for k in range(4)]
+    for folder, name in (("training", "5"), ("training", "60"), ("test", "1")):
+        write_video(root / folder / "camera_videos" / f"{name}.mp4", frames, 30)
+        write_video(root / folder / "gazemap_videos" / f"{name}_pure_hm.mp4", frames, 29)
+    ds = open_dataset("bdda", root, scout_annotations=scout_sample / "BDD-A")
+    assert ds.video_names() == ["5"]
+    assert ds.report.excluded["scout_excluded_video"] == {"training/60", "test/1"}
+    kept = open_dataset("bdda", root, scout_annotations=scout_sample / "BDD-A", scout_exclude=False)
+    assert kept.video_names() == ["1", "5", "60"] and "scout_excluded_video" not in kept.report.excluded
+    assert kept.video("1").meta_of(0).extra["task_source"] == "annotations"  # the real sheet of video 1
+    bad = tmp_path / "scout"
+    (bad / "vehicle_data").mkdir(parents=True)
+    (bad / "exclude_videos.json").write_text('{"training": [60, 83], "test": "1"}')
+    with pytest.raises(ValueError, match=r"exclude_videos.json: expected key 'test': a list of video ids"):
+        open_dataset("bdda", root, scout_annotations=bad)
+    (bad / "exclude_videos.json").write_text('{"training": [60,\n')
+    with pytest.raises(ValueError, match=r"exclude_videos.json: expected a JSON object .*line 2"):
+        open_dataset("bdda", root, scout_annotations=bad)

@@ -30,7 +30,7 @@ from medirl.data.datasets.base import (
     VideoFileReader,
     format_error,
 )
-from medirl.data.datasets.scout import scout_folder, scout_frame_meta
+from medirl.data.datasets.scout import scout_excluded_videos, scout_folder, scout_frame_meta
 from medirl.data.datasets.tables import column_as_float, column_as_int, read_table
 
 SPLIT_FOLDERS: dict[str, str] = {"training": "train", "validation": "val", "test": "test"}
@@ -109,14 +109,17 @@ def open_bdda(
     split_seed: int = 0,
     split_rule: str = "paper",
     scout_annotations: str | Path | None = None,
+    scout_exclude: bool = True,
 ) -> IndexedDataset:
     """Open BDD-A at ``root``; frame rates default to each file's own (30 and 29 fps as published).
 
     ``scout_annotations``: SCOUT's ``extra_annotations/BDD-A`` folder (:mod:`medirl.data.datasets.scout`):
-    each frame's task and speed from its sheet instead of the speed files.
+    each frame's task and speed from its sheet instead of the speed files; with ``scout_exclude``
+    (the default) the videos of its ``exclude_videos.json`` are left out and counted.
     """
     root = Path(root)
     scout = scout_folder(scout_annotations)
+    excluded = scout_excluded_videos(scout) if scout_exclude else {}
     present = [f for f in SPLIT_FOLDERS if (root / f).is_dir()]
     if not present:
         raise format_error(root, f"split folders {', '.join(SPLIT_FOLDERS)} with camera_videos/ and gazemap_videos/", "none")
@@ -132,6 +135,9 @@ def open_bdda(
             if name in seen:
                 raise DatasetFormatError(f"{camera}: video id {name} also in {seen[name]}")
             seen[name] = folder
+            if name in excluded.get(folder, ()):
+                report.exclude("scout_excluded_video", f"{folder}/{name}")
+                continue
             gaze = gaze_dir / f"{name}_pure_hm.mp4"
             if not gaze.is_file():
                 report.exclude("missing_gaze_map_video", f"{folder}/{name}")
@@ -145,5 +151,5 @@ def open_bdda(
     return IndexedDataset(
         "bdda", root, entries, report, split_seed=split_seed, split_rule=split_rule,
         options={"camera_fps": camera_fps, "gaze_fps": gaze_fps, "speed_folder": speed_folder,
-                 "scout_annotations": str(scout) if scout is not None else None},
+                 "scout_annotations": str(scout) if scout is not None else None, "scout_exclude": scout_exclude},
     )

@@ -22,13 +22,15 @@ selects 409 of the 7,500 frames of DR(eye)VE run 01 (-0.5 would select 612, -1.5
 inside a lane change, so run 01 has 48 merging-in, 389 braking and 7,063 lane-keeping frames; it
 selects none of BDD-A video 1, whose strongest deceleration is -0.78. Frames get ``task_source:
 annotations`` in their metadata. The gaze table is read by
-:func:`medirl.data.datasets.dreyeve.read_gaze_table` (``layout="scout"``). SCOUT's
-``exclude_videos.json`` is not applied (the loader keeps every video it can read and reports what
-it skips).
+:func:`medirl.data.datasets.dreyeve.read_gaze_table` (``layout="scout"``). The BDD-A loader leaves
+out the videos of SCOUT's ``exclude_videos.json`` (:func:`scout_excluded_videos`; its own split
+folders ``training``, ``validation``, ``test`` as keys), counted as ``scout_excluded_video``, unless
+its option ``scout_exclude`` is false.
 """
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +52,28 @@ def scout_folder(path: str | Path | None) -> Path | None:
         raise format_error(folder, "SCOUT's extra_annotations/DReyeVE or extra_annotations/BDD-A folder "
                            "(with vehicle_data/)", "no vehicle_data/ folder")
     return folder
+
+
+def scout_excluded_videos(folder: Path | None) -> dict[str, set[str]]:
+    """SCOUT's ``exclude_videos.json`` in ``folder``: the video ids it leaves out, by split folder.
+
+    ``{}`` without a folder or without the file; a malformed file is an error naming it and the key.
+    """
+    path = None if folder is None else folder / "exclude_videos.json"
+    if path is None or not path.is_file():
+        return {}
+    try:
+        table = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise format_error(path, "a JSON object of video id lists", f"line {exc.lineno}: {exc.msg}") from None
+    if not isinstance(table, dict):
+        raise format_error(path, "a JSON object of video id lists by split folder", f"a {type(table).__name__}")
+    out: dict[str, set[str]] = {}
+    for key, ids in table.items():
+        if not isinstance(ids, list) or not all(isinstance(i, int | str) and not isinstance(i, bool) for i in ids):
+            raise format_error(path, f"key {key!r}: a list of video ids (numbers or strings)", repr(ids)[:60])
+        out[str(key)] = {str(i) for i in ids}
+    return out
 
 
 def read_vehicle_sheet(path: Path, first_frame: int) -> pd.DataFrame:
