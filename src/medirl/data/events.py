@@ -139,7 +139,8 @@ def select_events(
                                  f"event (excluded: {dataset.report.counts()})")
     tasks = Counter(e.task or "unknown" for e in entries)
     dataset.report.note(f"events ({config.select}): {len(entries)} clips of {len({e.info['video'] for e in entries})} "
-                        f"videos; by task {dict(sorted(tasks.items()))}")
+                        f"videos; by task {dict(sorted(tasks.items()))}; split {'/'.join(f'{round(100 * f)}' for f in fractions)} "
+                        "within each task, in place of the dataset's own split")
     events = IndexedDataset(dataset.name, dataset.root, entries, dataset.report, split_seed=seed, split_rule="paper",
                             split_fractions=fractions, options={**dataset.options, "events": config.model_dump()})
     return events
