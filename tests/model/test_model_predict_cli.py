@@ -111,7 +111,7 @@ def test_predict_real_photographs(tmp_path: Path, deng_root: Path) -> None:
 
 
 @pytest.mark.slow
-def test_predict_dataset_from_feature_cache(tmp_path: Path) -> None:
+def test_predict_dataset_from_feature_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     runner = CliRunner()
     res = runner.invoke(cli, ["data", "synth", "--out", str(tmp_path / "syn"), "--videos", "1",
                               "--set", "synthetic.duration_s=[1,1]"])
@@ -120,6 +120,11 @@ def test_predict_dataset_from_feature_cache(tmp_path: Path) -> None:
                               "--out", str(tmp_path / "cache")])
     assert res.exit_code == 0, res.output
     _checkpoint(tmp_path / "run")
+    from medirl.data.datasets.base import IndexedDataset
+
+    opened: list[str] = []
+    video = IndexedDataset.video
+    monkeypatch.setattr(IndexedDataset, "video", lambda self, name: (opened.append(name), video(self, name))[1])
     out = tmp_path / "out"
     res = runner.invoke(cli, ["predict", "--checkpoint", str(tmp_path / "run"), "--dataset", "synthetic",
                               "--root", str(tmp_path / "syn"), "--cache", str(tmp_path / "cache"), "--out", str(out),
@@ -127,6 +132,7 @@ def test_predict_dataset_from_feature_cache(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "predict.json").read_text())
     assert summary["cache"] == str(tmp_path / "cache") and summary["frames"] > 1
+    assert len(opened) == 1  # the one video was opened once, for its length and its frames
     with (out / "fixations.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == summary["frames"]

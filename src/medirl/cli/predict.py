@@ -239,13 +239,12 @@ def _frame_sources(video_spec: str | None, frames_dir: Path | None, dataset_name
         if not names:
             raise click.UsageError(f"{dataset_name} at {root}: no videos{f' in split {split}' if split else ''}")
 
-        def open_sources() -> Iterator[Any]:
-            for name in names:
-                video = dataset.video(name)
-                yield FrameSource(name, getattr(video, "fps", None) or None, video.frames(), len(video), kind="dataset")
-
-        total = sum(len(dataset.video(n)) for n in names)
-        sources_iter: Iterator[Any] = open_sources()
+        # each video opened once (its annotations parsed once): its length counts towards the total
+        videos = [dataset.video(name) for name in names]
+        total = sum(len(video) for video in videos)
+        sources_iter: Iterator[Any] = (
+            FrameSource(name, getattr(video, "fps", None) or None, video.frames(), len(video), kind="dataset")
+            for name, video in zip(names, videos, strict=True))
     elif live:
         one = _live_source(video_spec, size, stream_fps)  # type: ignore[arg-type]
         total, sources_iter = None, iter([one])
