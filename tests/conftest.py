@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,6 +17,9 @@ DENG_ENV = "MEDIRL_DENG2016_ROOT"
 SCOUT_ENV = "MEDIRL_SCOUT_SAMPLE"
 SCOUT_DEFAULT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "scout-annotations-sample"
 DENG_DEFAULT = REPO_ROOT.parent / "shared" / "data" / "deng2016-dev"
+
+# the backbones' ONNX exports are kept in a folder of this test session, not the user's cache
+os.environ.setdefault("MEDIRL_CACHE_DIR", tempfile.mkdtemp(prefix="medirl-test-cache-"))
 
 
 @pytest.fixture

@@ -6,6 +6,13 @@ runtime"). The network is exported from the torch module in memory, for the enco
 size, when the encoder is built; its features match eager torch's to float32 round-off
 (tests/perception/test_runtime.py states the tolerance). Torch stays the fallback: on CUDA, and
 wherever ``onnxruntime`` is not installed.
+
+The export takes about a second, so the exported model is kept on disk between runs
+(:func:`export_cache_dir`: ``$MEDIRL_CACHE_DIR/onnx``, else ``$XDG_CACHE_HOME/medirl/onnx``, else
+``~/.cache/medirl/onnx``; ``MEDIRL_CACHE_DIR=`` empty turns it off). A file is named by the
+weights' fingerprint, the input size and the torch version, so other weights or another torch
+export again; a file that ONNX Runtime cannot load is exported again and replaced, and a folder
+that cannot be written only costs the export.
 """
 
 from __future__ import annotations
@@ -13,7 +20,12 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import io
+import logging
+import os
+import re
+import tempfile
 import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,7 +33,11 @@ import torch
 
 from medirl.perception.backbones import Backbone
 
+log = logging.getLogger(__name__)
+
 RUNTIMES = ("auto", "torch", "onnxruntime")
+#: the ONNX opset of the export (part of the on-disk cache's key)
+OPSET = 17
 
 #: ONNX Runtime sessions by (weights fingerprint, input size, threads): an encoder built again in the
 #: same process (tests, benchmarks, the folds of a cross-validation) reuses the export
@@ -53,10 +69,8 @@ def weights_fingerprint(module: torch.nn.Module) -> str:
     return digest.hexdigest()
 
 
-def export_session(backbone: Backbone, input_shape: tuple[int, int], threads: int) -> Any:
-    """``backbone`` exported to ONNX in memory at ``input_shape`` (any batch), as a CPU session."""
-    import onnxruntime as ort
-
+def export_onnx(backbone: Backbone, input_shape: tuple[int, int]) -> bytes:
+    """``backbone`` exported to ONNX at ``input_shape`` (any batch): the model file's bytes."""
     example = torch.zeros((1, 3) + tuple(input_shape))
     buffer = io.BytesIO()
     with warnings.catch_warnings():
@@ -64,7 +78,22 @@ def export_session(backbone: Backbone, input_shape: tuple[int, int], threads: in
         warnings.simplefilter("ignore")
         torch.onnx.export(backbone.cpu().eval(), (example,), buffer,  # type: ignore[arg-type]
                           input_names=["image"], output_names=["features"], dynamic_axes={"image": {0: "batch"}, "features": {0: "batch"}},
-                          opset_version=17, dynamo=False)
+                          opset_version=OPSET, dynamo=False)
+    return buffer.getvalue()
+
+
+def export_cache_dir() -> Path | None:
+    """The folder of exported backbones kept between runs; None where ``MEDIRL_CACHE_DIR`` is set empty."""
+    root = os.environ.get("MEDIRL_CACHE_DIR")
+    if root is not None:
+        return Path(root).expanduser() / "onnx" if root else None
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "medirl" / "onnx"
+
+
+def _session(model: bytes, threads: int) -> Any:
+    import onnxruntime as ort
+
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
     options.inter_op_num_threads = 1
@@ -72,7 +101,39 @@ def export_session(backbone: Backbone, input_shape: tuple[int, int], threads: in
     # detector and the writer threads need (medirl predict on 1080p: 20.7 -> 22.6 frames/s on 2 cores)
     options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    return ort.InferenceSession(buffer.getvalue(), options, providers=["CPUExecutionProvider"])
+    return ort.InferenceSession(model, options, providers=["CPUExecutionProvider"])
+
+
+def export_session(backbone: Backbone, input_shape: tuple[int, int], threads: int,
+                   fingerprint: str | None = None) -> Any:
+    """``backbone`` at ``input_shape`` (any batch) as an ONNX Runtime CPU session, from the on-disk
+    cache (:func:`export_cache_dir`) where it holds this export, else exported now (and kept there)."""
+    folder = export_cache_dir()
+    if folder is None:
+        return _session(export_onnx(backbone, input_shape), threads)
+    key = hashlib.sha256(f"{fingerprint or weights_fingerprint(backbone)}|{tuple(input_shape)}|torch "
+                         f"{torch.__version__}|opset {OPSET}".encode()).hexdigest()[:32]
+    path = folder / f"{re.sub(r'[^A-Za-z0-9_.-]', '_', backbone.name)}-{key}.onnx"
+    if path.is_file():
+        try:
+            return _session(path.read_bytes(), threads)
+        except Exception as exc:  # noqa: BLE001 - any unreadable file is exported again
+            log.warning("%s: not a loadable ONNX model (%s); exporting again", path, " ".join(str(exc).split())[:200])
+    model = export_onnx(backbone, input_shape)
+    session = _session(model, threads)
+    partial: str | None = None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        # written whole or not at all: a temporary file in the same folder, then renamed
+        with tempfile.NamedTemporaryFile(dir=folder, suffix=".partial", delete=False) as fh:
+            partial = fh.name
+            fh.write(model)
+        os.replace(partial, path)
+    except OSError as exc:
+        log.debug("ONNX export not kept in %s: %s", folder, exc)
+        if partial is not None:
+            Path(partial).unlink(missing_ok=True)
+    return session
 
 
 class OnnxBackbone:
@@ -90,9 +151,10 @@ class OnnxBackbone:
         self.std = backbone.std
         self.input_shape: tuple[int, int] = (int(input_shape[0]), int(input_shape[1]))
         threads = threads or torch.get_num_threads()
-        key = (weights_fingerprint(backbone), self.input_shape, threads)
+        fingerprint = weights_fingerprint(backbone)
+        key = (fingerprint, self.input_shape, threads)
         if key not in _SESSIONS:
-            _SESSIONS[key] = export_session(backbone, self.input_shape, threads)
+            _SESSIONS[key] = export_session(backbone, self.input_shape, threads, fingerprint)
         self.session = _SESSIONS[key]
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
