@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The whole test suite: lint (ruff), types (mypy on the math, model and training packages), then pytest.
+# The whole test suite: lint (ruff), types (mypy --strict on the whole package), then pytest.
 # Creates .venv with the pinned dependencies first if needed. Extra args go to pytest.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -7,8 +7,8 @@ source "$ROOT/scripts/bootstrap.sh"
 cd "$ROOT"
 echo "== ruff"
 ruff check .
-echo "== mypy (src/medirl/core, src/medirl/irl, src/medirl/eval, src/medirl/model, src/medirl/training, src/medirl/data/events.py)"
-mypy src/medirl/core src/medirl/irl src/medirl/eval src/medirl/model src/medirl/training src/medirl/data/events.py
+echo "== mypy (src/medirl, strict)"
+mypy src/medirl
 # The report's browser test (tests/experiments) needs Debian's chromium; install it where we can
 # (root with apt-get, e.g. CI), else that test skips with its reason.
 if ! command -v chromium >/dev/null && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then

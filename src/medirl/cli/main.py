@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+from collections.abc import Mapping
 from typing import Any
 
 import click
@@ -23,7 +24,7 @@ def _load(target: str) -> click.Command:
 class LazyGroup(click.Group):
     """A click group whose subcommands are imported only when listed or invoked."""
 
-    def __init__(self, *args: Any, lazy: dict[str, str | dict[str, str]], **kwargs: Any) -> None:
+    def __init__(self, *args: Any, lazy: Mapping[str, str | Mapping[str, str]], **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self._lazy = lazy
 
@@ -36,7 +37,7 @@ class LazyGroup(click.Group):
         target = self._lazy.get(cmd_name)
         if target is None:
             return None
-        if isinstance(target, dict):
+        if not isinstance(target, str):
             group = LazyGroup(name=cmd_name, lazy=target, help=_GROUP_HELP.get(cmd_name, ""))
             return group
         return _load(target)

@@ -38,7 +38,7 @@ def read_frames(source: Path, every: int, limit: int) -> list[tuple[str, Any]]:
         cap = cv2.VideoCapture(str(source))
         if not cap.isOpened():
             raise ValueError(f"{source}: OpenCV cannot open this video")
-        out = []
+        out: list[tuple[str, Any]] = []
         while len(out) < (limit - 1) * every + 1:
             ok, frame = cap.read()
             if not ok:

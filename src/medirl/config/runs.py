@@ -35,7 +35,7 @@ def git_revision(cwd: Path | None = None) -> dict[str, Any]:
 
 def environment() -> dict[str, Any]:
     """Python, platform and the versions of the packages that decide results."""
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in _PACKAGES:
         try:
             versions[name] = metadata.version(name)

@@ -373,7 +373,8 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
                                            "no human scanpath statistics"))
         human = {}
     model_paths = read_scanpaths_model(pred_dir / "fixations.csv") if pred_dir and (pred_dir / "fixations.csv").is_file() else {}
-    shape = tuple(np.load(prepared / "mean_map_train.npy").shape)
+    train_shape = np.load(prepared / "mean_map_train.npy").shape
+    shape = (int(train_shape[0]), int(train_shape[1]))
     parts["distributions"] += _distribution_figures(name, ds, frames, human, model_paths, shape)
     parts["maps"], parts["scanpaths"] = _frame_figures(ds, chosen, prepared, pred_dir, main, baselines, human,
                                                        model_paths, shape)
@@ -386,7 +387,7 @@ def _test_section_parts(name: str, info: dict[str, Any], bench: Any, run_dir: Pa
 
 
 def _distribution_figures(name: str, ds: Any, frames: pd.DataFrame, human: dict[tuple[str, int], dict[str, np.ndarray]],
-                          model_paths: dict[tuple[str, int], np.ndarray], shape: tuple[int, ...]) -> list[Item]:
+                          model_paths: dict[tuple[str, int], np.ndarray], shape: tuple[int, int]) -> list[Item]:
     """Fixations per frame and saccade lengths, human against MEDIRL, over every scored frame.
 
     Predicted fixations are in map pixels, human ones in frame pixels; both are put in map pixels.
@@ -430,7 +431,7 @@ def _distribution_figures(name: str, ds: Any, frames: pd.DataFrame, human: dict[
 
 def _frame_figures(ds: Any, chosen: list[tuple[str, int, str]], prepared: Path, pred_dir: Path | None,
                    main: str | None, baselines: list[Any], human: dict[tuple[str, int], dict[str, np.ndarray]],
-                   model_paths: dict[tuple[str, int], np.ndarray], shape: tuple[int, ...],
+                   model_paths: dict[tuple[str, int], np.ndarray], shape: tuple[int, int],
                    ) -> tuple[list[Item], list[Item]]:
     """The chosen frames' maps (ground truth, MEDIRL, each baseline) and scanpaths (MEDIRL against human)."""
     from medirl.experiments.split_scoring import baseline_source

@@ -153,7 +153,8 @@ class BenchmarkRunner:
         from tqdm import tqdm
 
         def wrap(it: Iterable[Any]) -> Iterable[Any]:
-            return tqdm(list(it), desc=desc, unit=unit, disable=not self.progress, leave=False)
+            bar: Iterable[Any] = tqdm(list(it), desc=desc, unit=unit, disable=not self.progress, leave=False)
+            return bar
 
         return wrap
 
@@ -264,17 +265,17 @@ class BenchmarkRunner:
         """Every step with its folder and whether it would run; opens the datasets (not generated ones)."""
         if self.config.cross_validation is not None and self.fold is None and open_datasets:
             folds = self.fold_count()
-            steps = []
+            fold_steps: list[Step] = []
             self._fold_splits = {}
             for k in range(folds):
                 sub = BenchmarkRunner(self.config, self.out / "folds" / str(k), self.config_dir, self.roots,
                                       self.progress, fold=(k, folds), work=self.work)
-                steps += [Step(s.kind, f"fold {k}: {s.target}", s.path, s.status, s.detail) for s in sub.plan()]
+                fold_steps += [Step(s.kind, f"fold {k}: {s.target}", s.path, s.status, s.detail) for s in sub.plan()]
                 for key, rd in sub._datasets.items():
                     self._datasets.setdefault(key, rd)
                     self._fold_splits.setdefault(key, []).append(dict(rd.splits))
-            self.steps = steps
-            return steps
+            self.steps = fold_steps
+            return fold_steps
         steps: list[Step] = []
         published = self.published_values()
         for key, spec in self.config.dataset_specs().items():
@@ -399,6 +400,7 @@ class BenchmarkRunner:
     def _run_folds(self) -> BenchmarkResult:
         """Each fold as its own run under ``OUT/folds/<k>`` (one work folder), then the pooled tables in ``OUT``."""
         cfg = self.config
+        assert cfg.cross_validation is not None  # only called with cross-validation
         published = self.published_values()
         create_run_dir(self.out, cfg, name=f"benchmark {cfg.name} (cross-validation)")
         folds = self.fold_count()

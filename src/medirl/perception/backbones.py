@@ -104,9 +104,8 @@ class Backbone(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         out = self.trunk(x)
-        if isinstance(out, dict):  # torchvision IntermediateLayerGetter
-            out = out["out"]
-        return out
+        features: torch.Tensor = out["out"] if isinstance(out, dict) else out  # torchvision IntermediateLayerGetter
+        return features
 
 
 def reduce_channels(features: torch.Tensor, channels: int) -> torch.Tensor:
@@ -170,7 +169,7 @@ class SameConv(nn.Module):
 class _LiteBlock(nn.Module):
     """An EfficientNet-Lite MBConv block (no squeeze-excitation) with folded batch norms."""
 
-    def __init__(self, block: nn.Module) -> None:
+    def __init__(self, block: Any) -> None:  # an efficientnet_pytorch MBConvBlock (its private attributes)
         super().__init__()
         layers: list[nn.Module] = []
         if block._block_args.expand_ratio != 1:
@@ -182,12 +181,12 @@ class _LiteBlock(nn.Module):
         self.residual = bool(args.id_skip and args.stride in (1, [1], [1, 1]) and args.input_filters == args.output_filters)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = self.body(x)
+        y: torch.Tensor = self.body(x)
         return y + x if self.residual else y
 
 
 class _EfficientNetTrunk(nn.Module):
-    def __init__(self, net: nn.Module, last_block: int, head: bool = False) -> None:
+    def __init__(self, net: Any, last_block: int, head: bool = False) -> None:  # an efficientnet_pytorch EfficientNet
         super().__init__()
         net.eval()
         self.stem = SameConv(net._conv_stem, net._bn0, act=True)
@@ -196,7 +195,7 @@ class _EfficientNetTrunk(nn.Module):
         self.head = SameConv(net._conv_head, net._bn1, act=True) if head else None
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y = self.blocks(self.stem(x))
+        y: torch.Tensor = self.blocks(self.stem(x))
         return self.head(y) if self.head is not None else y
 
 
@@ -271,7 +270,8 @@ def _segmentation_backbone(kind: str, weights_path: str | Path | None, pretraine
             f"download torchvision.models.segmentation.{enum}.COCO_WITH_VOC_LABELS_V1.url on a machine "
             f"with internet and pass it as perception.backbone_weights=PATH (or put it in the hub cache)"))
         net.load_state_dict(load_state(path))
-    return Backbone(kind, net.backbone, 8, 2048, IMAGENET_MEAN, IMAGENET_STD)
+    trunk: nn.Module = net.backbone  # type: ignore[assignment]  # nn.Module's __getattr__ is typed Tensor | Module
+    return Backbone(kind, trunk, 8, 2048, IMAGENET_MEAN, IMAGENET_STD)
 
 
 def deeplabv3_resnet50(weights_path: str | Path | None = None, pretrained: bool = True) -> Backbone:

@@ -45,7 +45,32 @@ log = logging.getLogger(__name__)
 
 FORMAT = "medirl-features"
 VERSION = 1
-_SCALARS = {"task": np.int64, "lane_change": np.int64, "speed_kmh": np.float32, "signal": np.bool_}
+_SCALARS: dict[str, type[np.generic]] = {"task": np.int64, "lane_change": np.int64, "speed_kmh": np.float32,
+                                         "signal": np.bool_}
+
+
+def _array(group: zarr.Group, key: str) -> zarr.Array[Any]:
+    """The array ``key`` of ``group``; a group or missing node there is a damaged cache (error names it)."""
+    node = group[key]
+    if not isinstance(node, zarr.Array):
+        raise KeyError(f"feature cache {group.store_path}: {key!r} is a group, not an array")
+    return node
+
+
+def _group(group: zarr.Group, key: str) -> zarr.Group:
+    """The group ``key`` of ``group`` (error names a node that is an array)."""
+    node = group[key]
+    if not isinstance(node, zarr.Group):
+        raise KeyError(f"feature cache {group.store_path}: {key!r} is an array, not a group")
+    return node
+
+
+def _int_attr(group: zarr.Group, key: str) -> int:
+    """The whole-number attribute ``key`` of ``group`` (error names a missing or non-numeric one)."""
+    value = group.attrs.get(key)
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        raise KeyError(f"feature cache {group.store_path}: attribute {key!r} is {value!r}, not a number")
+    return int(value)
 
 
 def video_key(name: str) -> str:
@@ -128,9 +153,9 @@ class CacheWriter:
         c, (n, m) = self.encoder.channels, self.encoder.grid
         n_chunks = len(self.layout.chunks(n_frames))
         try:
-            g = self.group[key] if key in self.group else None
-            if g is not None and (g.attrs.get("frames") != n_frames or g["HL"].shape != (n_frames, 2, c, n, m)
-                                  or g["done"].shape != (n_chunks,)):
+            g = _group(self.group, key) if key in self.group else None
+            if g is not None and (g.attrs.get("frames") != n_frames or _array(g, "HL").shape != (n_frames, 2, c, n, m)
+                                  or _array(g, "done").shape != (n_chunks,)):
                 raise ValueError("shape mismatch")
         except Exception as exc:  # half-created group of a killed run, or a different video length
             log.warning("feature cache: rebuilding video %s (%s)", name, exc)
@@ -151,10 +176,10 @@ class CacheWriter:
 
     def _verified(self, g: zarr.Group, k: int, start: int, stop: int) -> bool:
         try:
-            if int(g["done"][k]) != 1:
+            if int(np.asarray(_array(g, "done")[k])) != 1:
                 return False
-            data = {a: g[a][start:stop] for a in ("HL", *_SCALARS)}
-            return _chunk_crc(data) == int(g["crc"][k])
+            data = {a: np.asarray(_array(g, a)[start:stop]) for a in ("HL", *_SCALARS)}
+            return _chunk_crc(data) == int(np.asarray(_array(g, "crc")[k]))
         except Exception:  # unreadable chunk: not done
             return False
 
@@ -174,9 +199,9 @@ class CacheWriter:
                 continue
             data = self.encode_chunk(video, start, stop)
             for arr, values in data.items():
-                g[arr][start:stop] = values
-            g["crc"][k] = _chunk_crc(data)
-            g["done"][k] = 1
+                _array(g, arr)[start:stop] = values
+            _array(g, "crc")[k] = _chunk_crc(data)
+            _array(g, "done")[k] = 1
             encoded += stop - start
             if progress is not None:
                 progress.update(stop - start)
@@ -244,10 +269,11 @@ class FeatureCache:
             raise KeyError(f"feature cache {self.path}: no features for encoder config {config_hash} "
                            f"(has {', '.join(hashes) or 'none'}); run medirl encode with that config")
         self.hash = config_hash
-        self.group = root[config_hash]
+        self.group = _group(root, config_hash)
         attrs = self.group.attrs
-        self.groups = {k: slice(int(v[0]), int(v[1])) for k, v in attrs["groups"].items()}
-        self.channels = int(attrs["channels"])
+        layout = cast(dict[str, list[int]], attrs["groups"])
+        self.groups = {k: slice(int(v[0]), int(v[1])) for k, v in layout.items()}
+        self.channels = _int_attr(self.group, "channels")
         rows, cols = cast(list[int], attrs["grid"])
         self.grid: tuple[int, int] = (int(rows), int(cols))
         self._videos: dict[str, zarr.Group] = {}
@@ -271,22 +297,22 @@ class FeatureCache:
             key = video_key(name)
             if key not in self.group:
                 raise KeyError(f"feature cache {self.path}/{self.hash}: video {name!r} not encoded")
-            g = self.group[key]
+            g = _group(self.group, key)
             if not g.attrs.get("complete"):
                 raise KeyError(f"feature cache {self.path}/{self.hash}: video {name!r} only partly encoded "
                                "(rerun medirl encode to finish it)")
             self._videos[name] = g
-            arr = g["HL"]
-            self._arrays[name] = (arr, int(g.attrs["frames"]), int(arr.chunks[0]))
+            arr = _array(g, "HL")
+            self._arrays[name] = (arr, _int_attr(g, "frames"), int(arr.chunks[0]))
         return g
 
     def n_frames(self, video: str) -> int:
-        return int(self._video(video).attrs["frames"])
+        return _int_attr(self._video(video), "frames")
 
     def _scalars(self, video: str, g: zarr.Group) -> dict[str, np.ndarray]:
         hit = self._meta.get(video)
         if hit is None:
-            hit = {a: np.asarray(g[a][:]) for a in _SCALARS}
+            hit = {a: np.asarray(_array(g, a)[:]) for a in _SCALARS}
             self._meta[video] = hit
         return hit
 
@@ -371,6 +397,6 @@ class FeatureCache:
         """Stored (compressed) bytes per frame over the whole config group."""
         folder = self.path / self.hash
         size = sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
-        frames = sum(int(g.attrs["frames"]) for _, g in self.group.groups())
+        frames = sum(_int_attr(g, "frames") for _, g in self.group.groups())
         return size / max(frames, 1)
 

@@ -136,9 +136,8 @@ class YOLOv3Tiny:
             score, cls = score[keep], ids[best[keep]]
             if len(boxes):
                 xywh = np.stack([boxes[:, 0], boxes[:, 1], bw, bh], axis=1)
-                kept = cv2.dnn.NMSBoxesBatched(xywh.tolist(), score.tolist(), cls.tolist(),
-                                               self.min_score, self.nms_iou)
-                kept = np.asarray(kept, dtype=np.int64).reshape(-1)
+                kept = np.asarray(cv2.dnn.NMSBoxesBatched(xywh.tolist(), score.tolist(), cls.tolist(),
+                                                          self.min_score, self.nms_iou), dtype=np.int64).reshape(-1)
                 boxes, score, cls = boxes[kept], score[kept], cls[kept]
             out.append(Detections(_scale_boxes(boxes.reshape(-1, 4), out_shape), score,
                                   [COCO80_TO_CLASS[int(c)] for c in cls]))
@@ -270,10 +269,11 @@ def median_flow(prev_gray: np.ndarray, gray: np.ndarray, boxes: np.ndarray, poin
     wh = boxes[:, 2:] - boxes[:, :2]
     pts = boxes[:, None, :2] + unit[None] * wh[:, None]  # [N, P, 2]
     p0 = pts.reshape(-1, 1, 2).astype(np.float32)
-    params = {"winSize": (9, 9), "maxLevel": 2,
-              "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.03)}
-    p1, st1, _ = cv2.calcOpticalFlowPyrLK(prev_gray, gray, p0, None, **params)
-    p0r, st2, _ = cv2.calcOpticalFlowPyrLK(gray, prev_gray, p1, None, **params)
+    criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.03)
+    p1, st1, _ = cv2.calcOpticalFlowPyrLK(prev_gray, gray, p0, None, winSize=(9, 9), maxLevel=2,  # type: ignore[call-overload]
+                                          criteria=criteria)
+    p0r, st2, _ = cv2.calcOpticalFlowPyrLK(gray, prev_gray, p1, None, winSize=(9, 9), maxLevel=2,  # type: ignore[call-overload]
+                                           criteria=criteria)
     fb = np.linalg.norm((p0r - p0).reshape(-1, 2), axis=1)
     good = ((st1.ravel() == 1) & (st2.ravel() == 1) & (fb <= fb_tol)).reshape(len(boxes), -1)
     a, b = p0.reshape(len(boxes), -1, 2), p1.reshape(len(boxes), -1, 2)
@@ -346,7 +346,8 @@ class KeyframeTracker:
                              + ("" if detected is None else f" and {len(detected)} detections"))
         shape = model_rgb[0].shape[:2] if len(model_rgb) else (0, 0)
         keys = [i for i in range(len(raw)) if self.is_keyframe(self._t + i)]
-        fresh = {i: detected[i] for i in keys if detected is not None and detected[i] is not None}
+        given = [None] * len(raw) if detected is None else list(detected)
+        fresh: dict[int, Detections] = {i: d for i in keys if (d := given[i]) is not None}
         todo = [i for i in keys if i not in fresh]
         if todo:
             with self._detect_lock:
@@ -357,6 +358,8 @@ class KeyframeTracker:
             gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
             carried = self._propagate(gray)
             dets = self._associate(fresh[i], carried) if i in fresh else carried
+            if dets is None:
+                raise RuntimeError(f"tracker: frame {self._t} is no keyframe and has no earlier frame to track from")
             out.append(dets)
             self._prev, self._prev_gray = dets, gray
             self._t += 1
@@ -394,7 +397,7 @@ class KeyframeTracker:
             same = np.array([[a == b for b in carried.labels] for a in fresh.labels])
             for i, j in greedy_match(np.where(same, iou, 0.0), self.match_iou):
                 ids[i] = carried.track_ids[j]
-        for i in np.flatnonzero(ids < 0):
+        for i in np.flatnonzero(ids < 0).tolist():
             ids[i] = self._next_id
             self._next_id += 1
         if len(ids):

@@ -56,7 +56,7 @@ from medirl.perception.foveation import blur_grid, blur_sigma_px, gaussian_blur
 from medirl.perception.lanes import LaneEstimate, LaneTracker, lane_mask
 from medirl.perception.lead import select_lead_vehicle
 from medirl.perception.roi import depth_amplified, paint_instances, ps_roi_pool
-from medirl.perception.runtime import backbone_runtime
+from medirl.perception.runtime import OnnxBackbone, backbone_runtime
 from medirl.perception.task import signal_present
 
 #: Fields of :class:`PerceptionConfig` that do not change the features (excluded from the hash).
@@ -109,12 +109,12 @@ class Encoder:
         self.channels = self.groups["S"].stop
         self.device = torch.device(cfg.device)
         # channels-last runs the depthwise convolutions ~30 % faster on CPU (oneDNN)
-        self.backbone = (backbone or build_backbone(cfg.backbone, cfg.backbone_weights, cfg.pretrained, cfg.backbone_layer)).to(
-            self.device, memory_format=torch.channels_last)
-        if self.backbone.native_channels < cfg.x_channels:
+        net = (backbone or build_backbone(cfg.backbone, cfg.backbone_weights, cfg.pretrained, cfg.backbone_layer)).to(
+            self.device).to(memory_format=torch.channels_last)
+        if net.native_channels < cfg.x_channels:
             raise ValueError(f"perception.x_channels={cfg.x_channels} exceeds backbone {cfg.backbone}'s "
-                             f"{self.backbone.native_channels} channels")
-        self.backbone = backbone_runtime(self.backbone, cfg.runtime, cfg.device, self.shape)
+                             f"{net.native_channels} channels")
+        self.backbone: Backbone | OnnxBackbone = backbone_runtime(net, cfg.runtime, cfg.device, self.shape)
         self.detector = detector or build_detector(
             cfg.detector, cfg.detector_weights, cfg.pretrained, cfg.detector_min_score,
             tuple(cfg.detector_input) if cfg.detector_input else None, cfg.device)  # type: ignore[arg-type]
@@ -326,7 +326,7 @@ def near_of_boxes(boxes: np.ndarray, nearness: np.ndarray) -> np.ndarray:
     h, w = nearness.shape
     col = np.clip(((b[:, 0] + b[:, 2]) / 2).astype(int), 0, w - 1)
     row = np.clip(np.ceil(b[:, 3]).astype(int) - 1, 0, h - 1)
-    return nearness[row, col].astype(np.float64)
+    return np.asarray(nearness[row, col], dtype=np.float64)
 
 
 def describe(encoder: Encoder) -> dict[str, Any]:

@@ -51,5 +51,6 @@ def blur_grid(maps: np.ndarray, sigma_cells: float) -> np.ndarray:
     """``[C, n, m]`` maps blurred over the grid axes by a Gaussian of ``sigma_cells`` cells (reflect borders)."""
     if sigma_cells <= 0:
         return maps.astype(np.float32, copy=True)
-    return gaussian_filter(maps.astype(np.float32), sigma=(0.0, sigma_cells, sigma_cells), mode="reflect",
-                           truncate=3.0).astype(np.float32)
+    blurred: np.ndarray = gaussian_filter(maps.astype(np.float32), sigma=(0.0, sigma_cells, sigma_cells),
+                                          mode="reflect", truncate=3.0)
+    return blurred.astype(np.float32)

@@ -175,7 +175,7 @@ def _read_fixations_and_maps(
 
 
 def _frame_maps(
-    scaled: list[np.ndarray], used: set[int], has_gt: np.ndarray, frame_maps: np.ndarray,
+    scaled: list[np.ndarray], used: set[int], has_gt: np.ndarray, frame_maps: np.memmap,
     data_cfg: DataConfig, maps_cfg: MapsConfig, reasons: dict[str, int],
 ) -> tuple[list[str], np.ndarray]:
     """Pass 2: each read frame's map into ``frame_maps``, from the fixations in its window or its

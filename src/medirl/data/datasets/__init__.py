@@ -111,7 +111,7 @@ def open_configured(
         return opened
     from medirl.data.events import select_events
 
-    return select_events(opened, data_cfg.events, seed=data_cfg.split_seed, fractions=tuple(data_cfg.split_fractions))
+    return select_events(opened, data_cfg.events, seed=data_cfg.split_seed, fractions=data_cfg.split_fractions)
 
 
 __all__ = [

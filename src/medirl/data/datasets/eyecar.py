@@ -110,7 +110,7 @@ def read_participant(path: Path, report: LoadReport, screen: tuple[int, int] = S
     with np.errstate(invalid="ignore"):
         inside = (gx >= 0) & (gx < screen[0]) & (gy >= 0) & (gy < screen[1])
     off = given & ~inside
-    for k in np.flatnonzero(off):
+    for k in np.flatnonzero(off).tolist():
         report.exclude("gaze_outside_screen", f"{path.name}, line {int(table.index[k]) + 2}")
     table.loc[off, ["GazeX", "GazeY"]] = np.nan
     if table["frame"].isna().any():
