@@ -7,13 +7,9 @@ from typing import Literal
 from pydantic import Field, field_validator
 
 from medirl.core.config import StrictModel
+from medirl.irl.config import LossName, both_losses
 
-LossName = Literal["nll", "visitation"]
 MetricName = Literal["CC", "KLD", "sAUC", "NSS", "loss"]
-
-
-def _both_losses() -> list[LossName]:
-    return ["nll", "visitation"]
 
 
 class ScheduleConfig(StrictModel):
@@ -44,7 +40,7 @@ class TrainConfig(StrictModel):
         "frames (short synthetic videos, one-frame videos)",
     )
     losses: list[LossName] = Field(
-        default_factory=_both_losses, min_length=1,
+        default_factory=both_losses, min_length=1,
         description="nll: trajectory NLL of scanpaths (videos with fixation order); visitation: expected stays matched "
         "to the frame's grid fixation map (every frame with a map)",
     )

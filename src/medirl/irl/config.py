@@ -11,7 +11,8 @@ from medirl.core.config import StrictModel
 LossName = Literal["nll", "visitation"]
 
 
-def _both_losses() -> list[LossName]:
+def both_losses() -> list[LossName]:
+    """The default of every ``losses`` list (the IRL demo's and training's): both losses."""
     return ["nll", "visitation"]
 
 
@@ -28,7 +29,7 @@ class IRLDemoConfig(StrictModel):
     num_demos: int = Field(200, ge=1, description="demonstrations sampled from the true reward's soft-optimal policy")
     reward_scale: float = Field(1.0, gt=0.0, description="peak magnitude of the true reward (nats per step)")
     losses: list[LossName] = Field(
-        default_factory=_both_losses, min_length=1,
+        default_factory=both_losses, min_length=1,
         description="losses to learn with, each from a zero reward table",
     )
     lr: float = Field(0.1, gt=0.0, description="Adam learning rate on the reward table")
