@@ -139,3 +139,34 @@ def test_predict_dataset_from_feature_cache(tmp_path: Path, monkeypatch: pytest.
     video = rows[0]["video"]
     assert len(list((out / "maps" / video).glob("*.npy"))) == summary["frames"]
     assert (out / f"{video}_overlay.mp4").is_file()
+
+
+def test_predict_dataset_with_a_gap_detects_each_keyframe_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Keyframes are the tracker's (every 4th frame it sees), not frame numbers: a video that skips a
+    frame (e.g. a blank map) still gets each keyframe's detections once, ahead in the reader thread."""
+    from medirl.data.datasets.base import IndexedVideo
+    from medirl.perception import encoder as encoder_module
+
+    runner = CliRunner()
+    res = runner.invoke(cli, ["data", "synth", "--out", str(tmp_path / "syn"), "--videos", "1",
+                              "--set", "synthetic.duration_s=[1,1]"])
+    assert res.exit_code == 0, res.output
+    frames = IndexedVideo.frames
+    monkeypatch.setattr(IndexedVideo, "frames", lambda self, *a, **k: (f for f in frames(self, *a, **k) if f.index != 1))
+    images: list[int] = []
+    build = encoder_module.build_detector
+
+    def counting(*args: object, **kwargs: object) -> object:
+        detector = build(*args, **kwargs)
+        detect = detector.detect
+        detector.detect = lambda batch, shape: (images.append(len(batch)), detect(batch, shape))[1]  # type: ignore[method-assign]
+        return detector
+
+    monkeypatch.setattr(encoder_module, "build_detector", counting)
+    out = tmp_path / "out"
+    _checkpoint(tmp_path / "run")
+    res = runner.invoke(cli, ["predict", "--checkpoint", str(tmp_path / "run"), "--dataset", "synthetic",
+                              "--root", str(tmp_path / "syn"), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    n = json.loads((out / "predict.json").read_text())["frames"]
+    assert n > 8 and sum(images) == -(-n // 4)  # one detector image per keyframe: 0, 4, 8, ... of the n frames seen

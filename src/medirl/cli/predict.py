@@ -271,10 +271,13 @@ def _predict_frames(sources: Iterator[Any], total: int | None, live: bool, out: 
             return cache.read(chunk[0].video, [f.index for f in chunk])
         return encoder.encode_frames(chunk, small=[p[0] for p in prepared], detected=[p[1] for p in prepared])
 
-    def prepare(frame: Any, live: bool) -> tuple[Any, Any]:
+    def prepare(frame: Any, position: int | None) -> tuple[Any, Any]:
         # in the reader thread: the resize to the model's input and, but for live input (whose frames
-        # may be dropped), the keyframes' detections, while the main thread encodes earlier frames
-        return encoder.resize(frame.image), None if live else encoder.detect_ahead(frame.index, frame.image)
+        # may be dropped), the keyframes' detections, while the main thread encodes earlier frames;
+        # the tracker counts frames in the order it sees them, which is their position, not frame.index
+        # (a dataset's video may skip frames)
+        detected = None if position is None else encoder.detect_ahead(position, frame.image)
+        return encoder.resize(frame.image), detected
 
     with PredictionWriter(out, cfg.predict) as writer, \
             tqdm(total=total, desc="predict", unit="frame", disable=live or None) as bar:

@@ -14,6 +14,7 @@ per frame. An error in either thread stops the pipeline and is raised in the mai
 from __future__ import annotations
 
 import collections
+import itertools
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -218,13 +219,14 @@ def predict_sources(
     start_px: tuple[float, float] | None = None,
     reset: Callable[[], None] | None = None,
     on_frame: Callable[[str, FramePrediction, float], None] | None = None,
-    prepare: Callable[[Frame, bool], Any] | None = None,
+    prepare: Callable[[Frame, int | None], Any] | None = None,
 ) -> StreamStats:
     """Predict every frame of ``sources`` into ``writer`` (a :class:`~medirl.model.predict.PredictionWriter`).
 
     ``featurise(frames, prepared)`` turns consecutive frames into a batched feature stack (the
-    encoder or a cache), with what ``prepare(frame, live)`` made of each in the reader thread (None
-    without it; ``live``: the source may drop frames, so nothing may depend on their order);
+    encoder or a cache), with what ``prepare(frame, position)`` made of each in the reader thread
+    (None without it; ``position``: the frame's place in its source from 0, i.e. in the order
+    ``featurise`` will see it, or None for a live source, which may drop frames);
     ``reset`` starts a new video (the encoder's trackers). Live sources are encoded one frame at a
     time. ``on_frame(video, prediction, latency_s)`` runs in the main thread as
     each frame's fixations are known. The writer runs in its own thread.
@@ -250,11 +252,13 @@ def _predict_source(
     source: FrameSource, featurise: Callable[[list[Frame], list[Any]], FeatureStack], predictor: Predictor,
     writer: BackgroundWriter, stats: StreamStats, batch: int, start_px: tuple[float, float] | None,
     reset: Callable[[], None] | None, on_frame: Callable[[str, FramePrediction, float], None] | None,
-    map_size: str, prepare: Callable[[Frame, bool], Any] | None,
+    map_size: str, prepare: Callable[[Frame, int | None], Any] | None,
 ) -> None:
     live = source.live
+    positions = itertools.count()  # the reader prepares a file's frames in order, none dropped
     reader = FrameReader(source.frames, capacity=2 * batch, drop=live and predictor.config.live_drop_frames,
-                         prepare=None if prepare is None else (lambda frame: prepare(frame, live)))
+                         prepare=None if prepare is None else
+                         (lambda frame: prepare(frame, None if live else next(positions))))
     per_batch = 1 if source.live else batch
     try:
         first = reader.get()

@@ -154,13 +154,14 @@ class Encoder:
             return np.ascontiguousarray(image)
         return cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
 
-    def detect_ahead(self, index: int, image: np.ndarray) -> Detections | None:
-        """The detections of frame ``index`` of a video read in order from frame 0, if it is a keyframe.
+    def detect_ahead(self, position: int, image: np.ndarray) -> Detections | None:
+        """The detections of the video's frame at ``position`` (counted from 0, in the order
+        :meth:`encode_images` will see the frames after :meth:`reset`), if it is a keyframe.
 
         The same detector call :meth:`encode_images` would make on it, so that a reader thread can
         run the detector while this thread encodes earlier frames (the features are the same).
         """
-        return self.tracker.ahead(index, image, self.shape)
+        return self.tracker.ahead(position, image, self.shape)
 
     def _normalise(self, images: Sequence[np.ndarray]) -> torch.Tensor:
         x = torch.from_numpy(np.stack(images)).to(self.device).permute(0, 3, 1, 2).float()
