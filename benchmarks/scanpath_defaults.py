@@ -68,6 +68,20 @@ VARIANTS.update(
             "predict.fixation_point=centre",
         ],
         **{
+            f"durations: sample map T=0.25, IOR {name}": [
+                "predict.dwell=durations",
+                "predict.mode=sample",
+                "predict.fixation_rule=map",
+                "predict.fixation_temperature=0.25",
+                *ior,
+            ]
+            for name, ior in (
+                ("window 1", ["predict.ior_window=1"]),
+                ("factor 0.5", ["predict.ior_factor=0.5"]),
+                ("off", ["predict.ior_factor=1.0"]),
+            )
+        },
+        **{
             f"durations: greedy map, IOR {name}": [
                 "predict.dwell=durations",
                 "predict.mode=greedy",
@@ -87,7 +101,7 @@ VARIANTS.update(
                 "predict.fixation_rule=map",
                 f"predict.fixation_temperature={t}",
             ]
-            for t in ("1.0", "0.5", "0.25", "0.1")
+            for t in ("1.0", "0.5", "0.25", "0.15", "0.1")
         },
         **{
             f"durations: sample first_stay T={t}": [
@@ -125,9 +139,39 @@ def map_scores(pred: Path, prepared: Path, videos: list[str]) -> tuple[float, fl
     return float(np.mean(ccs)), float(np.mean(klds))
 
 
+def paired_rows(diffs: pd.DataFrame) -> list[str]:
+    """Markdown rows: per variant and baseline, the mean over videos and draws of ``medirl -
+    baseline`` (videos where both are scored) with a 95 % bootstrap interval over videos."""
+    from medirl.eval.aggregate import cluster_bootstrap_ci
+
+    out = []
+    for (variant, baseline), part in diffs.groupby(["variant", "baseline"], sort=False):
+        cells = []
+        for score in PAIRED_SCORES:
+            d = part.dropna(subset=[score])
+            per_video = d.groupby(["demo", "video"])[score].agg(["sum", "count"])
+            if per_video.empty:
+                cells.append("-")
+                continue
+            lo, hi = cluster_bootstrap_ci(
+                per_video["sum"].to_numpy(), per_video["count"].to_numpy()
+            )
+            mean = per_video["sum"].sum() / per_video["count"].sum()
+            wins = int((d.groupby("demo")[score].mean() > 0).sum())
+            cells.append(
+                f"{mean:+.4f} [{lo:+.4f}, {hi:+.4f}] ({len(per_video)} videos; ahead on "
+                f"{wins} of {d.demo.nunique()} runs)"
+            )
+        out.append(f"| {variant} | {baseline} | " + " | ".join(cells) + " |")
+    return out
+
+
+PAIRED_SCORES = ("MM_position", "MM_duration")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("demo", type=Path)
+    ap.add_argument("demo", type=Path, nargs="+", help="one or more demo output folders")
     ap.add_argument("--variants", default=";".join(VARIANTS), help="names separated by ;")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--split", default="test", help="the prepared split to predict and score")
@@ -138,9 +182,68 @@ def main() -> None:
         "--out", type=Path, default=None, help="predictions folder (default DEMO/scanpath-variants)"
     )
     args = ap.parse_args()
+    if len(args.demo) > 1 and (args.run or args.out):
+        raise SystemExit("--run and --out need a single demo folder")
+    rows: list[dict[str, object]] = []
+    extra: dict[str, dict[str, object]] = {}
+    diffs: list[dict[str, object]] = []
+    for demo in args.demo:
+        prefix = f"{demo.name}: " if len(args.demo) > 1 else ""
+        score_demo(demo, args, prefix, rows, extra, diffs)
+    cols = [
+        "MM_position",
+        "MM_duration",
+        "MM_vector",
+        "SeqScore",
+        "W1_duration_s",
+        "W1_amplitude_cells",
+        "same_cell",
+        "median_duration_s",
+        "fixations",
+        "videos_MM_position",
+        "CC",
+        "KLD",
+    ]
+    print("| row | " + " | ".join(cols) + " |")
+    print("|---|" + "---:|" * len(cols))
+    for r in [*rows, *({"variant": k, **v} for k, v in extra.items())]:
+        cells = []
+        for c in cols:
+            v = r.get(c, float("nan"))
+            cells.append(
+                "-"
+                if v is None or (isinstance(v, float) and not np.isfinite(v))
+                else (
+                    str(int(v))  # type: ignore[call-overload]
+                    if c in ("fixations", "videos_MM_position")
+                    else f"{float(v):.3f}"  # type: ignore[arg-type]
+                )
+            )
+        print(f"| {r['variant']} | " + " | ".join(cells) + " |")
+    ceiling = extra[next(k for k in extra if k.endswith("ceiling"))]
+    print(
+        f"\nhumans' same-cell fraction {float(ceiling['same_cell']):.3f}; "  # type: ignore[arg-type]
+        f"median fixation {float(ceiling['median_duration_s']):.3f} s"  # type: ignore[arg-type]
+    )
+    print("\nPaired, MEDIRL minus each baseline on the videos where both are scored, pooled over")
+    print("the demo folders and draws (95 % bootstrap interval over videos):\n")
+    print("| variant | baseline | " + " | ".join(PAIRED_SCORES) + " |")
+    print("|---|---|" + "---|" * len(PAIRED_SCORES))
+    for line in paired_rows(pd.DataFrame(diffs)):
+        print(line)
+
+
+def score_demo(
+    demo: Path,
+    args: argparse.Namespace,
+    prefix: str,
+    rows: list[dict[str, object]],
+    extra: dict[str, dict[str, object]],
+    diffs: list[dict[str, object]],
+) -> None:
+    """Predict and score every variant on one demo folder; append to the tables."""
     from medirl.experiments.scanpath_scoring import score_scanpaths
 
-    demo: Path = args.demo
     work = demo / "work"
     run = args.run or one("train/medirl-*", work)
     prepared = one("prepared/synthetic-*", work)
@@ -159,8 +262,7 @@ def main() -> None:
     )
     shape = tuple(json.loads((prepared / "report.json").read_text())["map_size"])
     out = args.out or demo / "scanpath-variants"
-    rows = []
-    extra: dict[str, dict[str, float]] = {}
+    first = True
     for name in args.variants.split(";"):
         drawn = "sample" in name or "durations" in name  # durations are drawn too
         seeds = [int(s) for s in args.seeds.split(",")] if drawn else [0]
@@ -202,52 +304,37 @@ def main() -> None:
                 "medirl",
                 names,
                 (12, 15),
-                shape,  # type: ignore[arg-type]
+                shape,
                 {n: shape for n in names},
                 {v["name"]: v["fps"] for v in test},
                 tasks,
             )
             table = result.table("medirl")
             overall = table[table.group == "overall"].set_index("source")
-            row = {"variant": label, **overall.loc["medirl"].to_dict()}
+            row = {"variant": prefix + label, **overall.loc["medirl"].to_dict()}
             row["CC"], row["KLD"] = map_scores(target, prepared, names)
             rows.append(row)
-            if not extra:
-                extra = {
-                    s: overall.loc[s].to_dict() for s in ("mean_map_sample", "map_peak", "ceiling")
-                }
-    cols = [
-        "MM_position",
-        "MM_duration",
-        "MM_vector",
-        "SeqScore",
-        "W1_duration_s",
-        "W1_amplitude_cells",
-        "same_cell",
-        "median_duration_s",
-        "fixations",
-        "videos_MM_position",
-        "CC",
-        "KLD",
-    ]
-    print("| row | " + " | ".join(cols) + " |")
-    print("|---|" + "---:|" * len(cols))
-    for r in [*rows, *({"variant": k, **v} for k, v in extra.items())]:
-        cells = []
-        for c in cols:
-            v = r.get(c, float("nan"))
-            cells.append(
-                "-"
-                if v is None or (isinstance(v, float) and not np.isfinite(v))
-                else (
-                    str(int(v)) if c in ("fixations", "videos_MM_position") else f"{float(v):.3f}"
-                )
-            )
-        print(f"| {r['variant']} | " + " | ".join(cells) + " |")
-    print(
-        f"\nhumans' same-cell fraction {extra['ceiling']['same_cell']:.3f}; "
-        f"median fixation {extra['ceiling']['median_duration_s']:.3f} s"
-    )
+            if first:  # the baselines and the humans do not depend on the variant
+                for source in ("mean_map_sample", "map_peak", "ceiling"):
+                    extra[prefix + source] = overall.loc[source].to_dict()
+                first = False
+            per_video = result.videos.set_index(["video", "source"])
+            for video in names:
+                if (video, "medirl") not in per_video.index:
+                    continue
+                for baseline in ("mean_map_sample", "map_peak"):
+                    if (video, baseline) not in per_video.index:
+                        continue
+                    a, b = per_video.loc[(video, "medirl")], per_video.loc[(video, baseline)]
+                    diffs.append(
+                        {
+                            "demo": str(demo),
+                            "video": video,
+                            "variant": name,
+                            "baseline": baseline,
+                            **{sc: float(a[sc]) - float(b[sc]) for sc in PAIRED_SCORES},
+                        }
+                    )
 
 
 if __name__ == "__main__":

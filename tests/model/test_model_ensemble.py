@@ -47,3 +47,34 @@ def test_members_must_share_the_layout(model_factory: Callable[..., MedirlModel]
     other.grid = (3, 3)
     with pytest.raises(ValueError, match="member 1 has another feature layout or grid"):
         EnsembleModel([a, other])
+
+
+def test_mirror_average_is_the_mean_with_the_mirrored_frames_map_mirrored_back(
+    model_factory: Callable[..., MedirlModel], stack_factory: Callable[..., FeatureStack]
+) -> None:
+    model = model_factory(seed=3, horizon=15)
+    stacks = [stack_factory(i) for i in range(4)]
+    plain = PredictConfig(seed=2)
+    start = (30.0, 40.0)  # (x, y) px, off the axis, so the mirrored head starts elsewhere
+    alone = list(Predictor(model, plain).predict_video(iter(stacks), FRAME, start))
+    mirrored = list(
+        Predictor(model, plain).predict_video(
+            (s.mirrored() for s in stacks), FRAME, (FRAME[1] - start[0], start[1])
+        )
+    )
+    # the mirrored frame's map is not the map mirrored (the test can fail)
+    assert not np.allclose(alone[0].grid_map, mirrored[0].grid_map[:, ::-1], atol=1e-4)
+    both = make_predictor(model, PredictConfig(seed=2, mirror_average=True))
+    preds = list(both.predict_video(iter(stacks), FRAME, start))
+    for t, p in enumerate(preds):
+        mean = (alone[t].grid_map.astype(np.float64) + mirrored[t].grid_map[:, ::-1]) / 2
+        np.testing.assert_allclose(p.grid_map, mean, rtol=1e-6, atol=1e-9)
+        att = (alone[t].attention.astype(np.float64) + mirrored[t].attention[:, ::-1]) / 2
+        np.testing.assert_allclose(p.attention, att, rtol=1e-6, atol=1e-9)
+        assert p.cells == alone[t].cells and p.fixations == alone[t].fixations
+    # an ensemble with mirror_average runs each member twice
+    ens = make_predictor(
+        ensemble_of([model, model_factory(seed=5, horizon=15)]),
+        PredictConfig(seed=2, mirror_average=True),
+    )
+    assert [mirror for _, mirror in ens.heads] == [False, False, True, True]  # type: ignore[attr-defined]

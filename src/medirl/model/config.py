@@ -164,6 +164,12 @@ class PredictConfig(StrictModel):
         "highest inside the cell (sub-cell precision; the cell is unchanged), centre = the cell's "
         "centre",
     )
+    mirror_average: bool = Field(
+        False,
+        description="test-time flip: each frame's map is the mean of the map and the mirrored "
+        "frame's map mirrored back (the head runs twice on the one encoding; the features are "
+        "mirrored as train.augment_flip mirrors them); the scanpath is the unmirrored one's",
+    )
     seed: int = Field(0, description="seed of the sampling generator (mode=sample)")
     start: Literal["centre", "previous"] = Field(
         "previous",

@@ -18,7 +18,7 @@ import numpy as np
 from torch import nn
 
 from medirl.model.config import PredictConfig
-from medirl.model.predict import FramePrediction, Predictor
+from medirl.model.predict import FramePrediction, Predictor, single_predictor
 from medirl.perception.features import FeatureStack
 
 
@@ -52,12 +52,21 @@ class EnsembleModel(nn.Module):
 
 
 class EnsemblePredictor(Predictor):
-    """:class:`~medirl.model.predict.Predictor` of an :class:`EnsembleModel`: the members run
-    in lockstep on the same feature stacks; each frame's map is the mean of theirs."""
+    """:class:`~medirl.model.predict.Predictor` of several heads in lockstep on the same feature
+    stacks; each frame's map is the mean of theirs, the scanpath the first head's.
 
-    def __init__(self, model: EnsembleModel, config: PredictConfig | None = None) -> None:
+    The heads are the members of an :class:`EnsembleModel` (or the one model), and with
+    ``predict.mirror_average`` each member once more on the mirrored stacks (left to right, as
+    ``train.augment_flip`` mirrors a frame), whose maps are mirrored back before the mean.
+    """
+
+    def __init__(self, model: Any, config: PredictConfig | None = None) -> None:
         super().__init__(model, config)
-        self.heads = [Predictor(m, self.config) for m in model.members]
+        members = list(model.members) if getattr(model, "kind", "") == "ensemble" else [model]
+        mirrors = (False, True) if self.config.mirror_average else (False,)
+        self.heads = [
+            (single_predictor(m, self.config), mirrored) for mirrored in mirrors for m in members
+        ]
 
     def predict_video(
         self,
@@ -68,18 +77,26 @@ class EnsemblePredictor(Predictor):
         fps: float | None = None,
     ) -> Iterator[FramePrediction]:
         copies = itertools.tee(stacks, len(self.heads))  # lockstep: tee holds one frame
+        mirror_px = (frame_size[1] - start_px[0], start_px[1]) if start_px is not None else None
         streams = [
-            head.predict_video(s, frame_size, start_px, map_size, fps)
-            for head, s in zip(self.heads, copies, strict=True)
+            head.predict_video(
+                (s.mirrored() for s in copy) if mirrored else copy,
+                frame_size,
+                mirror_px if mirrored else start_px,
+                map_size,
+                fps,
+            )
+            for (head, mirrored), copy in zip(self.heads, copies, strict=True)
         ]
+        flags = [mirrored for _, mirrored in self.heads]
         for preds in zip(*streams, strict=True):
             first = preds[0]
-            grid_map = np.asarray(np.mean([p.grid_map for p in preds], axis=0, dtype=np.float64))
-            attention = np.asarray(np.mean([p.attention for p in preds], axis=0, dtype=np.float64))
-            self.dwell = self.heads[0].dwell
+            grid_map = _mean([p.grid_map for p in preds], flags)
+            attention = _mean([p.attention for p in preds], flags)
+            self.dwell = self.heads[0][0].dwell
             self.frames += 1
             # the heads persist across videos, so their sums are the ensemble's compute time
-            self.seconds = sum(h.seconds for h in self.heads)
+            self.seconds = sum(h.seconds for h, _ in self.heads)
             yield FramePrediction(
                 first.frame,
                 first.fixations,
@@ -88,6 +105,18 @@ class EnsemblePredictor(Predictor):
                 grid_map.astype(np.float32),
                 attention.astype(np.float32),
             )
+
+
+def _mean(maps: Sequence[np.ndarray], mirrored: Sequence[bool]) -> np.ndarray:
+    """The mean of ``[h, w]`` maps in float64, each mirrored back (columns reversed) where it
+    came from mirrored features."""
+    return np.asarray(
+        np.mean(
+            [m[:, ::-1] if f else m for m, f in zip(maps, mirrored, strict=True)],
+            axis=0,
+            dtype=np.float64,
+        )
+    )
 
 
 def ensemble_of(models: Sequence[Any]) -> Any:

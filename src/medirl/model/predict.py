@@ -490,15 +490,24 @@ def check_features(
         )
 
 
-def make_predictor(model: torch.nn.Module, config: PredictConfig | None = None) -> Predictor:
-    """The predictor of a loaded model: :class:`Predictor` for MEDIRL, :class:`ReadoutPredictor` for
-    the readout, :class:`~medirl.model.ensemble.EnsemblePredictor` for an ensemble."""
+def single_predictor(model: torch.nn.Module, config: PredictConfig | None = None) -> Predictor:
+    """The predictor of one trained head: :class:`ReadoutPredictor` for the readout, else
+    :class:`Predictor` (``predict.mirror_average`` is not applied here)."""
     kind = getattr(model, "kind", "medirl")
-    if kind == "ensemble":
+    return ReadoutPredictor(model, config) if kind == "readout" else Predictor(model, config)
+
+
+def make_predictor(model: torch.nn.Module, config: PredictConfig | None = None) -> Predictor:
+    """The predictor of a loaded model: :func:`single_predictor`'s, or an
+    :class:`~medirl.model.ensemble.EnsemblePredictor` for an ensemble or
+    ``predict.mirror_average``."""
+    if getattr(model, "kind", "medirl") == "ensemble" or (
+        config is not None and config.mirror_average
+    ):
         from medirl.model.ensemble import EnsemblePredictor
 
-        return EnsemblePredictor(model, config)  # type: ignore[arg-type]
-    return ReadoutPredictor(model, config) if kind == "readout" else Predictor(model, config)
+        return EnsemblePredictor(model, config)
+    return single_predictor(model, config)
 
 
 def map_path(out_dir: str | Path, video: str, frame: int, suffix: str = ".npy") -> Path:
