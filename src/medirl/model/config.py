@@ -170,6 +170,22 @@ class PredictConfig(StrictModel):
         "frame's map mirrored back (the head runs twice on the one encoding; the features are "
         "mirrored as train.augment_flip mirrors them); the scanpath is the unmirrored one's",
     )
+    map_power: float = Field(
+        1.0,
+        gt=0.0,
+        le=10.0,
+        description="each frame's map (grid and pixels) is raised to this power and renormalised "
+        "after its heads are averaged (1 = as it is; above 1 sharper: the mean of several heads "
+        "is smoother than each head)",
+    )
+    prior_free_weight: float | None = Field(
+        None,
+        ge=0.0,
+        le=1.0,
+        description="an ensemble with heads trained without the centre prior (model.prior_map "
+        "false) and heads with it: the share of the map from the prior-free heads (a weaker "
+        "centre prior); None = every head weighs the same",
+    )
     seed: int = Field(0, description="seed of the sampling generator (mode=sample)")
     start: Literal["centre", "previous"] = Field(
         "previous",

@@ -499,10 +499,10 @@ def single_predictor(model: torch.nn.Module, config: PredictConfig | None = None
 
 def make_predictor(model: torch.nn.Module, config: PredictConfig | None = None) -> Predictor:
     """The predictor of a loaded model: :func:`single_predictor`'s, or an
-    :class:`~medirl.model.ensemble.EnsemblePredictor` for an ensemble or
-    ``predict.mirror_average``."""
+    :class:`~medirl.model.ensemble.EnsemblePredictor` for an ensemble,
+    ``predict.mirror_average`` or ``predict.map_power`` (which act on the heads' maps)."""
     if getattr(model, "kind", "medirl") == "ensemble" or (
-        config is not None and config.mirror_average
+        config is not None and (config.mirror_average or config.map_power != 1.0)
     ):
         from medirl.model.ensemble import EnsemblePredictor
 
