@@ -5,16 +5,17 @@
         --prior-free-weight 0.7 --power 1.2 --against runs/old-s{0,1,2}
 
 Each run is a `medirl benchmark` output folder of a cross-validated config with another training
-seed (e.g. `--set medirl.train.seed=S`); `--prior-free` runs are heads trained without the
-centre prior (`--set medirl.model.prior_map=false`). For every fold the ensemble's map of a frame
-is :func:`medirl.model.ensemble.combine_maps` of the runs' maps
+seed (e.g. `--set medirl.train.seed=S`); `--prior-free` runs are heads trained without the centre
+prior (`--set medirl.model.prior_map=false`). For every fold the ensemble's map of a frame is
+:func:`medirl.model.ensemble.combine_maps` of the runs' maps
 (``OUT/folds/K/<test>/predictions/<model>/maps``): what the package's ensemble does with
-``predict.prior_free_weight`` and ``predict.map_power``. It is scored against the fold's
-prepared test split by the benchmark's own scorer
+``predict.prior_free_weight`` and ``predict.map_power``. It is scored against the fold's prepared
+test split by the benchmark's own scorer
 (:func:`medirl.experiments.split_scoring.evaluate_prepared`, all frames, as ``medirl evaluate
---prepared`` does), and the folds are pooled. Printed: each run scored the same way (which reproduces its ``frames.csv``), their mean, the ensemble, the
-ensemble minus that mean per frame, and with ``--against`` the ensemble minus the plain mean of
-those other runs' maps, each with a 95 % bootstrap interval over videos. No timing.
+--prepared`` does), and the folds are pooled. Printed: each run scored the same way (which
+reproduces its ``frames.csv``), their mean, the ensemble, the ensemble minus that mean per frame,
+and with ``--against`` the ensemble minus the plain mean of those other runs' maps, each with a 95
+% bootstrap interval over videos. No timing.
 """
 
 from __future__ import annotations
