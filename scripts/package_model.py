@@ -148,6 +148,22 @@ def with_member_line(text: str, args: argparse.Namespace, line: str) -> str:
     return "\n".join([*lines, line]) + "\n"
 
 
+def predict_settings(items: list[str]) -> dict[str, object]:
+    """``["KEY=VALUE", ...]`` as predict settings, each value parsed as YAML and the whole checked
+    by the predict config (an unknown key or a bad value is a ``ValueError``)."""
+    from medirl.model.config import PredictConfig
+
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"{item!r} is not KEY=VALUE")
+        out[key.removeprefix("predict.")] = yaml.safe_load(value)
+    if out:
+        PredictConfig(**out)
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -173,7 +189,23 @@ def main() -> int:
         help="package the run as another member of the variant's ensemble (DEST[/video]/ensemble/"
         "NAME; its maps are averaged with the others'), with a line in MODEL_CARD.md",
     )
+    parser.add_argument(
+        "--predict",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a predict setting of the variant (e.g. prior_free_weight=0.7), written into its "
+        "config.yaml's predict section and named in the card; not for --member",
+    )
     args = parser.parse_args()
+    if args.predict and args.member:
+        print("--predict sets the variant's predictor; give it without --member", file=sys.stderr)
+        return 1
+    try:
+        predict = predict_settings(args.predict)
+    except ValueError as exc:
+        print(f"--predict: {exc}", file=sys.stderr)
+        return 1
     for name in (
         "best.safetensors",
         "best.json",
@@ -198,6 +230,16 @@ def main() -> int:
     target.mkdir(parents=True, exist_ok=True)
     for name in ("best.safetensors", "best.json", "config.yaml"):
         shutil.copy2(args.run / name, target / name)
+    if predict:
+        config = yaml.safe_load((target / "config.yaml").read_text())
+        config["predict"].update(predict)
+        (target / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        note = (
+            "Predictor settings of this variant beyond its training's (`config.yaml`): "
+            + ", ".join(f"`predict.{k}={v}`" for k, v in predict.items())
+            + "."
+        )
+        args.cv = f"{args.cv}\n\n{note}" if args.cv else note
     if args.member:
         card_md.write_text(with_member_line(card_md.read_text(), args, member_line(args)))
     elif args.variant == "video":

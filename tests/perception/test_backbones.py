@@ -191,3 +191,37 @@ def test_dpt_random_and_saved_folder(tmp_path):
         torch.testing.assert_close(again(x), near)
     with pytest.raises(WeightsNotFoundError, match="config.json"):
         build_depth_net("dpt", weights_path=tmp_path / "nothing")
+
+
+def test_two_stages_join_stage5_with_stage3_pooled_onto_it():
+    """``stage3+stage5``: stage 5's map, then stage 3's stride-8 map average-pooled 2x2 (ceil)."""
+    two = build_backbone("efficientnet_lite0", layer="stage3+stage5")
+    five = build_backbone("efficientnet_lite0", layer="stage5")
+    assert two.native_channels == 152 and two.stride == 16
+    x = torch.randn(1, 3, 120, 168, generator=torch.Generator().manual_seed(2))
+    with torch.inference_mode():
+        both = two(x)
+        alone = five(x)
+        y = five.trunk.stem(x)
+        for block in list(five.trunk.blocks)[:5]:
+            y = block(y)
+    # 120 x 168 -> stride 8: 15 x 21 (odd), stride 16: 8 x 11
+    assert both.shape == (1, 152, 8, 11) and alone.shape == (1, 112, 8, 11)
+    torch.testing.assert_close(both[:, :112], alone)
+    pooled = torch.nn.functional.avg_pool2d(y, 2, ceil_mode=True)
+    torch.testing.assert_close(both[:, 112:], pooled)
+    # the last row and column of the pool average the one row / column that is there
+    torch.testing.assert_close(both[0, 112:, -1, -1], y[0, :, -1, -1])
+
+
+def test_the_onnx_export_cache_tells_a_tapped_trunk_from_the_plain_one():
+    """The two-stage trunk has stage 5's weights and no others, so only its printed tree tells
+    their exports apart (a cached stage-5 export must not serve it)."""
+    from medirl.perception.runtime import weights_fingerprint
+
+    two = build_backbone("efficientnet_lite0", layer="stage3+stage5")
+    five = build_backbone("efficientnet_lite0", layer="stage5")
+    assert two.state_dict().keys() == five.state_dict().keys()
+    assert weights_fingerprint(two) != weights_fingerprint(five)
+    again = build_backbone("efficientnet_lite0", layer="stage5")
+    assert weights_fingerprint(again) == weights_fingerprint(five)

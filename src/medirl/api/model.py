@@ -286,28 +286,33 @@ def load(
     files = ([run_config] if run_config.is_file() else []) + [Path(f) for f in config_files]
     config = load_config(files, _override_list(overrides))
     members = packaged_members(*shipped) if shipped is not None else [weights]
+    network, card = load_checkpoint(weights)
+    loaded = [network]
+    for path in members[1:]:
+        member, member_card = load_checkpoint(path)
+        if member_card.get("encoder_hash") != card.get("encoder_hash"):
+            raise ValueError(
+                f"{path}: ensemble member trained on encoder {member_card.get('encoder_hash')}"
+                f", {weights} on {card.get('encoder_hash')}"
+            )
+        loaded.append(member)
+    network = ensemble_of(loaded)
     if shipped is not None:
         trained = read_card(weights).get("training_data", {})
         pc = config.perception
-        heads = f", an ensemble of {len(members)} seeds" if len(members) > 1 else ""
+        free = sum(not getattr(m.config, "prior_map", True) for m in loaded)
+        heads = (
+            f", an ensemble of {len(loaded)} heads"
+            + (f" ({free} without the centre prior)" if free else "")
+            if len(loaded) > 1
+            else ""
+        )
         tell(
             f"model: the packaged {shipped[0]}, {shipped[1]} variant{heads} "
             f"({pc.input_height}x{pc.input_width} input; {weights}), trained on "
             f"{trained.get('dataset', '?')} ({trained.get('train_sequences', '?')} training and "
             f"{trained.get('val_sequences', '?')} validation images)"
         )
-    network, card = load_checkpoint(weights)
-    if len(members) > 1:
-        loaded = [network]
-        for path in members[1:]:
-            member, member_card = load_checkpoint(path)
-            if member_card.get("encoder_hash") != card.get("encoder_hash"):
-                raise ValueError(
-                    f"{path}: ensemble member trained on encoder {member_card.get('encoder_hash')}"
-                    f", {weights} on {card.get('encoder_hash')}"
-                )
-            loaded.append(member)
-        network = ensemble_of(loaded)
     log.info("model %s (config %s)", weights, run_config if run_config.is_file() else "defaults")
     encoder: Encoder | None = None
     feature_cache: FeatureCache | None = None

@@ -363,7 +363,7 @@ def _summary(
         stages.update({f"encoder: {k}": v for k, v in encoder.timings.items()})
     return {
         "checkpoint": str(model.weights),
-        # an ensemble's heads (the packaged photo variant: 3), whose maps are averaged
+        # an ensemble's trained heads (the packaged photo variant: 6), whose maps are combined
         "heads": len(getattr(model.network, "members", [model.network])),
         "videos": len(stats.frame_sizes),
         "frames": frames,

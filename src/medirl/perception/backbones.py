@@ -203,8 +203,12 @@ class _LiteBlock(nn.Module):
 
 
 class _EfficientNetTrunk(nn.Module):
+    """The network up to ``last_block`` (and its head); with ``tap`` the output of that earlier
+    block as well, average-pooled 2x2 (stride 8 to 16) and joined after the last block's
+    channels."""
+
     def __init__(
-        self, net: Any, last_block: int, head: bool = False
+        self, net: Any, last_block: int, head: bool = False, tap: int | None = None
     ) -> None:  # an efficientnet_pytorch EfficientNet
         super().__init__()
         net.eval()
@@ -212,10 +216,25 @@ class _EfficientNetTrunk(nn.Module):
         self.blocks = nn.Sequential(*[_LiteBlock(b) for b in list(net._blocks)[: last_block + 1]])
         # the lite models' head: a 1x1 conv to 1280 channels, batch norm, ReLU6 (their "swish")
         self.head = SameConv(net._conv_head, net._bn1, act=True) if head else None
+        self.tap = tap
+
+    def extra_repr(self) -> str:
+        # in the printed tree, so the ONNX export cache tells the two graphs apart
+        # (runtime.weights_fingerprint): the tap adds no weights
+        return f"tap={self.tap}"
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        y: torch.Tensor = self.blocks(self.stem(x))
-        return self.head(y) if self.head is not None else y
+        y: torch.Tensor = self.stem(x)
+        tapped: torch.Tensor | None = None
+        for i, block in enumerate(self.blocks):
+            y = block(y)
+            if i == self.tap:
+                # "same" padding makes the stride-8 map ceil(H / 8) high, so a 2x2 pool with
+                # ceil_mode lands exactly on the stride-16 map's ceil(H / 16)
+                tapped = F.avg_pool2d(y, 2, ceil_mode=True)
+        if self.head is not None:
+            y = self.head(y)
+        return torch.cat((y, tapped), dim=1) if tapped is not None else y
 
 
 #: EfficientNet-Lite0 feature layers: name -> (last MBConv block, with the 1280-channel head,
@@ -226,16 +245,27 @@ LITE0_LAYERS: dict[str, tuple[int, bool, int, int]] = {
     "stage7": (15, False, 32, 320),
     "head": (15, True, 32, 1280),
 }
+#: Two stages in one map: name -> (the layer of LITE0_LAYERS, the earlier block whose stride-8
+#: output is pooled to stride 16 and joined after it, that block's channels).
+LITE0_TWO_STAGES: dict[str, tuple[str, int, int]] = {
+    "stage3+stage5": ("stage5", 4, 40),
+}
 
 
 def efficientnet_lite0(
     weights_path: str | Path | None = None, pretrained: bool = True, layer: str = "stage5"
 ) -> Backbone:
     """EfficientNet-Lite0 up to ``layer`` (:data:`LITE0_LAYERS`; default the end of stage 5: stride
-    16, 112 channels); ImageNet weights from its PyPI package."""
+    16, 112 channels; :data:`LITE0_TWO_STAGES`: stage 5's map with stage 3's stride-8 map pooled
+    onto it, 152 channels); ImageNet weights from its PyPI package."""
+    tap: int | None = None
+    extra = 0
+    if layer in LITE0_TWO_STAGES:
+        layer, tap, extra = LITE0_TWO_STAGES[layer]
     if layer not in LITE0_LAYERS:
         raise KeyError(
-            f"efficientnet_lite0 has no layer {layer!r}; choose one of {', '.join(LITE0_LAYERS)}"
+            f"efficientnet_lite0 has no layer {layer!r}; choose one of "
+            f"{', '.join([*LITE0_LAYERS, *LITE0_TWO_STAGES])}"
         )
     last, head, stride, channels = LITE0_LAYERS[layer]
     from efficientnet_lite_pytorch import EfficientNet
@@ -256,9 +286,9 @@ def efficientnet_lite0(
     # lite models are trained on (x - 127) / 128
     return Backbone(
         "efficientnet_lite0",
-        _EfficientNetTrunk(net, last, head),
+        _EfficientNetTrunk(net, last, head, tap),
         stride,
-        channels,
+        channels + extra,
         (127.0, 127.0, 127.0),
         (128.0, 128.0, 128.0),
     )

@@ -190,7 +190,8 @@ class PerceptionConfig(StrictModel):
         None,
         description="feature layer of the backbone where it has several (efficientnet_lite0: "
         "stage5 = stride 16, 112 channels; stage6, stage7, head = stride 32 with 192, 320, "
-        "1280; timm:<name>: a feature stage index); None = its default (timm: the stride-16 "
+        "1280; stage3+stage5 = stage 5 with stage 3's stride-8 map pooled onto it, 152 "
+        "channels; timm:<name>: a feature stage index); None = its default (timm: the stride-16 "
         "stage)",
     )
     backbone_weights: str | None = Field(

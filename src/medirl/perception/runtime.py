@@ -68,8 +68,11 @@ def resolve_runtime(runtime: str, device: str) -> str:
 
 
 def weights_fingerprint(module: torch.nn.Module) -> str:
-    """SHA-256 of a module's class, parameter and buffer names, shapes and values."""
+    """SHA-256 of a module's class, its module tree as printed (which names the graph options
+    that hold no weights, e.g. a trunk's tapped block), and its parameter and buffer names,
+    shapes and values."""
     digest = hashlib.sha256(type(module).__qualname__.encode())
+    digest.update(repr(module).encode())
     for key, value in module.state_dict().items():
         digest.update(key.encode())
         digest.update(str(tuple(value.shape)).encode())

@@ -41,6 +41,9 @@ predict:
   # 1024-px photograph (the ground truth's own sigma is 30) scored better than 30 on every metric, and 6 or 2
   # the same as 12 to the third digit; the 24x30 grid was measured at 6
   sigma_px: 6.0
+  # test-time flip: the map is the mean of the photograph's and its mirror image's (mirrored back); CC and
+  # NSS better on each of 5 seeds, KLD on 4 of 5 (docs/results.md, "The photographs' levers")
+  mirror_average: true
 train:
   epochs: 12
   sampling: all
