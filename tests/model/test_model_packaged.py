@@ -76,12 +76,13 @@ def test_predict_without_checkpoint_uses_the_packaged_model(tmp_path: Path) -> N
     )
     assert res.exit_code == 0, res.output
     assert (
-        f"model: the packaged {DEFAULT_MODEL}, photo variant, an ensemble of 3 seeds (384x512 input"
+        f"model: the packaged {DEFAULT_MODEL}, photo variant, an ensemble of 6 heads, 3 of them "
+        "without the centre prior (384x512 input"
         in res.output
         and "trained on deng2016" in res.output
     )
     summary = json.loads((out / "predict.json").read_text())
-    assert summary["checkpoint"] == str(packaged_model()) and summary["heads"] == 3
+    assert summary["checkpoint"] == str(packaged_model()) and summary["heads"] == 6
     packaged = yaml.safe_load((packaged_model().parent / "config.yaml").read_text())
     # the run's prediction settings; keys added since it was packaged take their defaults
     assert {k: summary["predict"][k] for k in packaged["predict"]} == packaged["predict"]
@@ -97,11 +98,28 @@ def test_the_video_variant_matches_its_card_and_serves_video_input() -> None:
     from medirl.perception.encoder import Encoder
 
     assert packaged_variants() == ["photo", "video"]
-    # the photo variant is an ensemble of three seeds of one training; the video variant one head
+    # the photo variant: three seeds of the default training and three without the centre
+    # prior, its predictor weighing those 0.7 and sharpening (docs/results.md); the video
+    # variant one head
     members = packaged_members()
-    assert [p.parent.name for p in members] == [DEFAULT_MODEL, "seed1", "seed2"]
-    cards = [load_checkpoint(p)[1] for p in members]
-    assert len({c["encoder_hash"] for c in cards}) == 1
+    assert [p.parent.name for p in members] == [
+        DEFAULT_MODEL,
+        "prior-free-seed0",
+        "prior-free-seed1",
+        "prior-free-seed2",
+        "seed1",
+        "seed2",
+    ]
+    loaded = [load_checkpoint(p) for p in members]
+    assert len({card["encoder_hash"] for _, card in loaded}) == 1
+    assert [m.config.prior_map for m, _ in loaded] == [True, False, False, False, True, True]
+    assert [m.irl_config.horizon for m, _ in loaded] == [3, 5, 5, 5, 3, 3]
+    predict = load_config([members[0].parent / "config.yaml"]).predict
+    assert (predict.prior_free_weight, predict.map_power, predict.mirror_average) == (
+        0.7,
+        1.2,
+        True,
+    )
     assert packaged_members(variant="video") == [packaged_model(variant="video")]
     weights = packaged_model(variant="video")
     assert weights.parent == MODELS_DIR / DEFAULT_MODEL / "video"

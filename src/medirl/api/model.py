@@ -303,7 +303,7 @@ def load(
         free = sum(not getattr(m.config, "prior_map", True) for m in loaded)
         heads = (
             f", an ensemble of {len(loaded)} heads"
-            + (f" ({free} without the centre prior)" if free else "")
+            + (f", {free} of them without the centre prior" if free else "")
             if len(loaded) > 1
             else ""
         )
