@@ -200,6 +200,9 @@ predict:
   fixation_temperature: 0.25
   dwell: durations
   fixation_point: peak
+  mirror_average: true
+  map_power: 1.2
+  prior_free_weight: 0.7
   seed: 0
   start: previous
   ior_factor: 0.0

@@ -200,6 +200,9 @@ predict:
   fixation_temperature: 0.25
   dwell: durations
   fixation_point: peak
+  mirror_average: true
+  map_power: 1.0
+  prior_free_weight: null
   seed: 0
   start: previous
   ior_factor: 0.0
