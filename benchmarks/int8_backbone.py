@@ -2,16 +2,17 @@
 
     python benchmarks/int8_backbone.py [--root DENG2016] [--size 144x256] [--runs 30]
 
-The video default's backbone (EfficientNet-Lite0 to stage 5, ``perception.runtime=onnxruntime``)
-is exported as the encoder exports it (:func:`medirl.perception.runtime.export_onnx`), then
-quantised statically (``onnxruntime.quantization.quantize_static``: QDQ format, int8 weights
-per channel, uint8 activations, MinMax calibration) on the even-numbered half of the Deng
-development photographs, resized to the input by area and normalised as the encoder does. On
-the other half it prints the feature error as the reward net would see it: the relative L2
-error of the stride-16 map and of its mean pool onto the 12x15 grid, and their correlation. Then
-the median time of a batch of 2 frames (the sharp and blurred frame of the video encoder) for
-each session, alternating, with the sessions' thread count that the encoder uses (2). The CV
-effect on maps needs the quantised backbone inside the encoder, which this script does not do.
+The video default's backbone (EfficientNet-Lite0 to stage 5, ``perception.runtime=onnxruntime``) is
+exported as the encoder exports it (:func:`medirl.perception.runtime.export_onnx`), then quantised
+statically (``onnxruntime.quantization.quantize_static``: QDQ format, int8 weights per channel,
+uint8 activations, MinMax calibration) on the even-numbered half of the Deng development
+photographs, resized to the input by area and normalised as the encoder does. On the other half it
+prints the feature error as the reward net would see it: the relative L2 error of the stride-16 map
+and of its mean pool onto the 12x15 grid, and their correlation. Then the median time of a batch of
+2 frames (the sharp and blurred frame of the video encoder) for each session
+(:func:`medirl.perception.runtime.cpu_session`, as the encoder runs it), alternating, on 2 threads.
+The CV effect on maps needs the quantised backbone inside the encoder, which this script does not
+do.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
 
 import cv2
 import numpy as np
@@ -59,17 +59,6 @@ class Reader:
         return None if x is None else {self.name: x}
 
 
-def session(path: str, threads: int) -> Any:
-    import onnxruntime as ort
-
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
-    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-    return ort.InferenceSession(path, options, providers=["CPUExecutionProvider"])
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -92,7 +81,7 @@ def main() -> int:
     )
 
     from medirl.perception.backbones import build_backbone
-    from medirl.perception.runtime import export_onnx
+    from medirl.perception.runtime import cpu_session, export_onnx
 
     h, w = (int(v) for v in args.size.split("x"))
     backbone = build_backbone("efficientnet_lite0")
@@ -113,7 +102,10 @@ def main() -> int:
             weight_type=QuantType.QInt8,
             calibrate_method=CalibrationMethod.MinMax,
         )
-        sessions = {"float32": session(fp32, args.threads), "int8": session(int8, args.threads)}
+        sessions = {
+            k: cpu_session(Path(path).read_bytes(), args.threads)
+            for k, path in (("float32", fp32), ("int8", int8))
+        }
         feats = {
             k: np.concatenate([s.run(None, {"image": x})[0] for x in held_out])
             for k, s in sessions.items()

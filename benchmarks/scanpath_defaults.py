@@ -190,20 +190,9 @@ def main() -> None:
     for demo in args.demo:
         prefix = f"{demo.name}: " if len(args.demo) > 1 else ""
         score_demo(demo, args, prefix, rows, extra, diffs)
-    cols = [
-        "MM_position",
-        "MM_duration",
-        "MM_vector",
-        "SeqScore",
-        "W1_duration_s",
-        "W1_amplitude_cells",
-        "same_cell",
-        "median_duration_s",
-        "fixations",
-        "videos_MM_position",
-        "CC",
-        "KLD",
-    ]
+    from medirl.experiments.report import SCANPATH_COLUMNS
+
+    cols = [*SCANPATH_COLUMNS, "fixations", "videos_MM_position", "CC", "KLD"]
     print("| row | " + " | ".join(cols) + " |")
     print("|---|" + "---:|" * len(cols))
     for r in [*rows, *({"variant": k, **v} for k, v in extra.items())]:

@@ -148,7 +148,9 @@ def onnxruntime_module() -> Any:
     return ort
 
 
-def _session(model: bytes, threads: int) -> Any:
+def cpu_session(model: bytes, threads: int) -> Any:
+    """An ONNX Runtime CPU session of ``model`` (the file's bytes) on ``threads`` threads, set as
+    the encoder runs it."""
     ort = onnxruntime_module()
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
@@ -169,7 +171,7 @@ def export_session(
     there)."""
     folder = export_cache_dir()
     if folder is None:
-        return _session(export_onnx(backbone, input_shape), threads)
+        return cpu_session(export_onnx(backbone, input_shape), threads)
     key = hashlib.sha256(
         f"{fingerprint or weights_fingerprint(backbone)}|{tuple(input_shape)}|opset {OPSET}|"
         f"{_export_code()}".encode()
@@ -177,7 +179,7 @@ def export_session(
     path = folder / f"{re.sub(r'[^A-Za-z0-9_.-]', '_', backbone.name)}-{key}.onnx"
     if path.is_file():
         try:
-            cached = _session(path.read_bytes(), threads)
+            cached = cpu_session(path.read_bytes(), threads)
             shape = list(cached.get_inputs()[0].shape)
             # a file replaced by another export (another input size) loads fine but cannot run
             if shape[1:] != [3, *input_shape]:
@@ -191,7 +193,7 @@ def export_session(
                 " ".join(str(exc).split())[:200],
             )
     model = export_onnx(backbone, input_shape)
-    session = _session(model, threads)
+    session = cpu_session(model, threads)
     partial: str | None = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
