@@ -221,3 +221,25 @@ def test_overrides_may_be_a_mapping_of_python_values() -> None:
     assert cfg.predict.write_png is False
     assert list(cfg.data.map_size) == [36, 64]
     assert _override_list(["irl.horizon=40"]) == ["irl.horizon=40"]
+
+
+def test_a_frame_folder_takes_a_frame_rate_and_a_file_keeps_its_own(tmp_path: Path) -> None:
+    import cv2
+
+    from medirl.api.sources import array_source, folder_source, path_source
+
+    folder = tmp_path / "clip"
+    folder.mkdir()
+    for i in range(3):
+        cv2.imwrite(str(folder / f"{i}.png"), np.full((8, 10, 3), 40 * i, np.uint8))
+    timed = path_source(folder, 25.0)
+    assert timed.fps == 25.0 and timed.kind == "frames"
+    assert [f.timestamp for f in timed.frames] == pytest.approx([0.0, 0.04, 0.08])
+    assert folder_source(folder).fps is None
+    with pytest.raises(ValueError, match="a frame rate is for a folder of frames"):
+        path_source(folder / "0.png", 25.0)
+    for bad in (float("nan"), 0.0, -5.0, float("inf")):
+        with pytest.raises(ValueError, match=r"clip: expected a frame rate in \(0, "):
+            folder_source(folder, bad)
+    with pytest.raises(ValueError, match=r"arrays: expected a frame rate"):
+        array_source("arrays", [], fps=float("nan"))

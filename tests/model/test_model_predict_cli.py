@@ -317,3 +317,63 @@ def test_predict_dataset_with_a_gap_detects_each_keyframe_once(
     assert n > 8 and sum(images) == -(
         -n // 4
     )  # one detector image per keyframe: 0, 4, 8, ... of the n frames seen
+
+
+@pytest.mark.slow
+def test_a_frame_folder_with_a_frame_rate_gets_the_durations_dwell(tmp_path: Path) -> None:
+    """``--frames DIR --fps F``: the folder is timed like a video (fixation durations in seconds,
+    predict.dwell=durations from the card's quantiles); without ``--fps`` it has no rate."""
+    import cv2
+
+    from medirl.model.dwell import duration_quantiles
+
+    pc = PerceptionConfig()
+    groups = group_layout(pc.x_channels, pc.roi_bins)
+    torch.manual_seed(0)
+    model = MedirlModel(ModelConfig(), groups["S"].stop, groups)
+    quantiles = duration_quantiles(np.full(20, 0.3))  # every fixation 0.3 s: 3 frames at 10/s
+    save_checkpoint(
+        tmp_path / "run" / "best.safetensors",
+        model,
+        encoder_hash=config_hash(pc),
+        training_data={"fixation_durations_s": {"quantiles": quantiles, "source": "events"}},
+    )
+    folder = tmp_path / "drive"
+    folder.mkdir()
+    for i in range(9):
+        cv2.imwrite(str(folder / f"{i:04d}.png"), cv2.cvtColor(_scene(i), cv2.COLOR_RGB2BGR))
+    for fps, dwell in ((10.0, "durations"), (None, "policy")):
+        out = tmp_path / f"out-{dwell}"
+        args = ["predict", "--checkpoint", str(tmp_path / "run"), "--frames", str(folder)]
+        res = CliRunner().invoke(cli, [*args, "--out", str(out), *(["--fps", "10"] if fps else [])])
+        assert res.exit_code == 0, res.output
+        summary = json.loads((out / "predict.json").read_text())
+        assert summary["dwell"] == {"drive": dwell} and summary["frames"] == 9
+        with (out / "fixations.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        if fps:
+            # three fixations of 3 frames each (the clock's draw), 0.3 s apiece
+            assert [(r["onset_frame"], r["offset_frame"]) for r in rows] == [
+                ("0", "2"),
+                ("3", "5"),
+                ("6", "8"),
+            ]
+            assert [float(r["duration_s"]) for r in rows] == pytest.approx([0.3, 0.3, 0.3])
+        else:
+            assert all(r["duration_s"] == "" for r in rows)
+    res = CliRunner().invoke(
+        cli,
+        [
+            "predict",
+            "--checkpoint",
+            str(tmp_path / "run"),
+            "--video",
+            str(folder / "0000.png"),
+            "--out",
+            str(tmp_path / "o3"),
+            "--fps",
+            "10",
+        ],
+    )
+    assert res.exit_code != 0 and "--fps is for a folder of frames" in res.output
+    assert not (tmp_path / "o3").exists()

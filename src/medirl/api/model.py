@@ -218,14 +218,16 @@ class Model:
         """One :class:`Prediction` per frame, in order, as each is computed (a generator).
 
         ``video``: a video file, a folder of frame images, or an iterable of ``[H, W, 3]`` uint8
-        RGB arrays (named ``name``, default ``"video"``, with frame rate ``fps``). The scanpath
+        RGB arrays (named ``name``, default ``"video"``). ``fps``: the frame rate of a folder or
+        of arrays (a file keeps its own; giving one for a file is an error), which times the
+        fixations (``predict.dwell="durations"``). The scanpath
         state carries from frame to frame as in ``medirl predict``. Breaking out of the loop
         stops the decoding thread.
         """
         from medirl.api.sources import array_source, path_source
 
         if isinstance(video, (str, Path)):
-            source = path_source(Path(video))
+            source = path_source(Path(video), fps)
         else:
             source = array_source(name or "video", video, fps)
         if name is not None:

@@ -8,11 +8,13 @@ naming the file or folder.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Iterable, Iterator, Sized
 from pathlib import Path
 
 import numpy as np
 
+from medirl.core.config import MAX_FPS
 from medirl.core.types import IMAGE_EXTENSIONS, Frame
 from medirl.data.datasets.base import VideoFileReader, numbered_files, read_image_rgb
 from medirl.model.stream import FrameSource
@@ -43,11 +45,13 @@ def file_source(path: Path) -> FrameSource:
     return FrameSource(path.stem, fps, frames(), len(reader), kind="video")
 
 
-def folder_source(folder: Path) -> FrameSource:
-    """The images of ``folder`` as the frames of one video named after it.
+def folder_source(folder: Path, fps: float | None = None) -> FrameSource:
+    """The images of ``folder`` as the frames of one video named after it, at ``fps`` frames/s
+    (None: no frame rate, as a folder has none of its own).
 
     Numbered files (``0001.png``) in number order, else by name; other files are logged and skipped.
     """
+    fps = checked_fps(fps, str(folder))
     folder = Path(folder)
     numbered = numbered_files(folder, IMAGE_SUFFIXES)
     files = (
@@ -60,17 +64,33 @@ def folder_source(folder: Path) -> FrameSource:
     others = [p.name for p in folder.iterdir() if p.is_file() and p not in files]
     if others:
         log.warning("%s: ignoring %d non-frame file(s), e.g. %s", folder, len(others), others[0])
-    frames = (Frame(folder.name, i, 0.0, read_image_rgb(p), []) for i, p in enumerate(files))
-    return FrameSource(folder.name, None, frames, len(files), kind="frames")
+    frames = (
+        Frame(folder.name, i, i / fps if fps else 0.0, read_image_rgb(p), [])
+        for i, p in enumerate(files)
+    )
+    return FrameSource(folder.name, fps, frames, len(files), kind="frames")
 
 
-def path_source(path: Path) -> FrameSource:
-    """:func:`folder_source` for a folder, else :func:`file_source`; a missing path is an error."""
+def checked_fps(fps: float | None, where: str) -> float | None:
+    """``fps`` if it is a frame rate in ``(0, MAX_FPS]`` (or None), else a ``ValueError`` naming
+    ``where``."""
+    if fps is None:
+        return None
+    if not (math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise ValueError(f"{where}: expected a frame rate in (0, {MAX_FPS:g}] frames/s, got {fps}")
+    return float(fps)
+
+
+def path_source(path: Path, fps: float | None = None) -> FrameSource:
+    """:func:`folder_source` for a folder (at ``fps``), else :func:`file_source`; a missing path
+    is an error, and so is ``fps`` for a file (a video has its own rate, an image none)."""
     path = Path(path)
     if path.is_dir():
-        return folder_source(path)
+        return folder_source(path, fps)
     if not path.is_file():
         raise FileNotFoundError(f"no such video, image or frame folder: {path}")
+    if fps is not None:
+        raise ValueError(f"{path}: a frame rate is for a folder of frames; a file keeps its own")
     return file_source(path)
 
 
@@ -89,6 +109,7 @@ def array_source(
                 )
             yield Frame(name, i, i / fps if fps else 0.0, array, [])
 
+    fps = checked_fps(fps, name)
     total = len(images) if isinstance(images, Sized) else None
     return FrameSource(name, fps, frames(), total, kind=kind)
 

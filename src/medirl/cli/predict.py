@@ -95,6 +95,14 @@ def _parse_size(text: str | None) -> tuple[int, int] | None:
     help="A folder of frame images of one video (numbered files in number order, else by name).",
 )
 @click.option(
+    "--fps",
+    "frames_fps",
+    default=None,
+    type=click.FloatRange(min=0.0, min_open=True, max=MAX_FPS),
+    help="Frame rate of the --frames folder (it has none of its own): times the fixations "
+    "(predict.dwell=durations) and their durations in fixations.csv.",
+)
+@click.option(
     "--dataset",
     "dataset_name",
     help="Dataset loader name (with --root), e.g. deng2016, dreyeve, synthetic.",
@@ -134,6 +142,7 @@ def predict(
     stream_size: str | None,
     stream_fps: float | None,
     frames_dir: Path | None,
+    frames_fps: float | None,
     dataset_name: str | None,
     root: Path | None,
     split: str | None,
@@ -155,6 +164,12 @@ def predict(
     """
     tic = time.perf_counter()
     live = _check_inputs(video_spec, frames_dir, dataset_name, root, split, stream_size, stream_fps)
+    if frames_fps is not None and frames_dir is None:
+        raise click.UsageError("--fps is for a folder of frames (--frames DIR)")
+    if frames_fps is not None and not frames_fps == frames_fps:  # NaN passes click's FloatRange
+        raise click.BadParameter(
+            f"expected a frame rate in (0, {MAX_FPS:g}], got nan", param_hint="--fps"
+        )
     size = _parse_size(stream_size)
     start_px = _parse_point(start_text)
     say: Callable[[str], None] = (lambda text: click.echo(text, err=True)) if live else click.echo
@@ -162,7 +177,7 @@ def predict(
     from medirl.core.config import ConfigError
 
     total, sources = _frame_sources(
-        video_spec, frames_dir, dataset_name, root, split, live, size, stream_fps
+        video_spec, frames_dir, dataset_name, root, split, live, size, stream_fps, frames_fps
     )
     first = next(sources, None)
     if first is not None:  # put it back; its kind picks a packaged model's variant
@@ -290,6 +305,7 @@ def _frame_sources(
     live: bool,
     size: tuple[int, int] | None,
     stream_fps: float | None,
+    frames_fps: float | None = None,
 ) -> tuple[int | None, Iterator[Any]]:
     """``(total frames or None when live, the FrameSources)`` of the one input given."""
     from medirl.api import sources
@@ -304,7 +320,7 @@ def _frame_sources(
     one = (
         sources.file_source(Path(video_spec))
         if video_spec is not None
-        else sources.folder_source(frames_dir)  # type: ignore[arg-type]
+        else sources.folder_source(frames_dir, frames_fps)  # type: ignore[arg-type]
     )
     return one.total, iter([one])
 

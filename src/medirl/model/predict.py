@@ -357,8 +357,8 @@ class Predictor:
         ``stacks`` yields one unbatched (or ``B = 1``) feature stack per frame, in order.
         ``map_size`` is the ``(h, w)`` of the attention maps (None: the frame's); a smaller
         map is the frame's map at a coarser pixel grid (:func:`map_shape`), fixations stay in frame
-        pixels. ``fps`` (frames/s; None for photographs and frame folders) times the fixations
-        of ``predict.dwell="durations"`` (:meth:`dwell_for`).
+        pixels. ``fps`` (frames/s; None for photographs and frame folders without one) times the
+        fixations of ``predict.dwell="durations"`` (:meth:`dwell_for`).
         """
         cfg = self.config
         gen = torch.Generator().manual_seed(cfg.seed)
@@ -606,7 +606,8 @@ class PredictionWriter:
     per fixation (a run of decisions on one cell over consecutive frames, as the datasets'
     fixation tables), written when the eye leaves the cell or the video ends. Its duration
     in seconds is its frames over the frame rate (each of a frame's ``K`` decisions lasting
-    ``1 / K`` frame), empty where the source has no frame rate (a photograph, a frame folder). One
+    ``1 / K`` frame), empty where the source has no frame rate (a photograph, a frame folder
+    without ``--fps``). One
     overlay video is open at a time.
     """
 
