@@ -43,6 +43,12 @@ POLICY_VARIANTS: dict[str, list[str]] = {
         for t in ("0.8", "0.7", "0.6", "0.5", "0.35", "0.25", "0.15")
     },
 }
+#: Inhibition of return other than the default (window 3, factor 0): name -> overrides.
+IOR_VARIANTS: tuple[tuple[str, list[str]], ...] = (
+    ("window 1", ["predict.ior_window=1"]),
+    ("factor 0.5", ["predict.ior_factor=0.5"]),
+    ("off", ["predict.ior_factor=1.0"]),
+)
 #: The policy's own dwell (each frame the policy may stay) ...
 VARIANTS: dict[str, list[str]] = {
     f"policy: {k}": [*v, "predict.dwell=policy"] for k, v in POLICY_VARIANTS.items()
@@ -68,31 +74,19 @@ VARIANTS.update(
             "predict.fixation_point=centre",
         ],
         **{
-            f"durations: sample map T=0.25, IOR {name}": [
-                "predict.dwell=durations",
-                "predict.mode=sample",
-                "predict.fixation_rule=map",
-                "predict.fixation_temperature=0.25",
-                *ior,
-            ]
-            for name, ior in (
-                ("window 1", ["predict.ior_window=1"]),
-                ("factor 0.5", ["predict.ior_factor=0.5"]),
-                ("off", ["predict.ior_factor=1.0"]),
+            f"durations: {rule}, IOR {name}": ["predict.dwell=durations", *landing, *ior]
+            for rule, landing in (
+                (
+                    "sample map T=0.25",
+                    [
+                        "predict.mode=sample",
+                        "predict.fixation_rule=map",
+                        "predict.fixation_temperature=0.25",
+                    ],
+                ),
+                ("greedy map", ["predict.mode=greedy", "predict.fixation_rule=map"]),
             )
-        },
-        **{
-            f"durations: greedy map, IOR {name}": [
-                "predict.dwell=durations",
-                "predict.mode=greedy",
-                "predict.fixation_rule=map",
-                *ior,
-            ]
-            for name, ior in (
-                ("window 1", ["predict.ior_window=1"]),
-                ("factor 0.5", ["predict.ior_factor=0.5"]),
-                ("off", ["predict.ior_factor=1.0"]),
-            )
+            for name, ior in IOR_VARIANTS
         },
         **{
             f"durations: sample map T={t}": [

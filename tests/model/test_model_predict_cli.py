@@ -21,13 +21,18 @@ from medirl.perception.config import PerceptionConfig
 from medirl.perception.encoder import config_hash
 
 
-def _checkpoint(run: Path, encoder_hash: str | None = None) -> Path:
+def _checkpoint(
+    run: Path, encoder_hash: str | None = None, training_data: dict[str, object] | None = None
+) -> Path:
     pc = PerceptionConfig()
     groups = group_layout(pc.x_channels, pc.roi_bins)
     torch.manual_seed(0)
     model = MedirlModel(ModelConfig(), groups["S"].stop, groups)
     return save_checkpoint(
-        run / "best.safetensors", model, encoder_hash=encoder_hash or config_hash(pc)
+        run / "best.safetensors",
+        model,
+        encoder_hash=encoder_hash or config_hash(pc),
+        training_data=training_data,
     )
 
 
@@ -327,15 +332,9 @@ def test_a_frame_folder_with_a_frame_rate_gets_the_durations_dwell(tmp_path: Pat
 
     from medirl.model.dwell import duration_quantiles
 
-    pc = PerceptionConfig()
-    groups = group_layout(pc.x_channels, pc.roi_bins)
-    torch.manual_seed(0)
-    model = MedirlModel(ModelConfig(), groups["S"].stop, groups)
     quantiles = duration_quantiles(np.full(20, 0.3))  # every fixation 0.3 s: 3 frames at 10/s
-    save_checkpoint(
-        tmp_path / "run" / "best.safetensors",
-        model,
-        encoder_hash=config_hash(pc),
+    _checkpoint(
+        tmp_path / "run",
         training_data={"fixation_durations_s": {"quantiles": quantiles, "source": "events"}},
     )
     folder = tmp_path / "drive"
@@ -377,3 +376,9 @@ def test_a_frame_folder_with_a_frame_rate_gets_the_durations_dwell(tmp_path: Pat
     )
     assert res.exit_code != 0 and "--fps is for a folder of frames" in res.output
     assert not (tmp_path / "o3").exists()
+    res = CliRunner().invoke(
+        cli,
+        [*args[:-1], str(folder), "--out", str(tmp_path / "o4"), "--fps", "nan"],
+    )
+    assert res.exit_code != 0 and "drive: expected a frame rate in (0, 1000]" in res.output
+    assert not (tmp_path / "o4").exists()

@@ -166,10 +166,6 @@ def predict(
     live = _check_inputs(video_spec, frames_dir, dataset_name, root, split, stream_size, stream_fps)
     if frames_fps is not None and frames_dir is None:
         raise click.UsageError("--fps is for a folder of frames (--frames DIR)")
-    if frames_fps is not None and not frames_fps == frames_fps:  # NaN passes click's FloatRange
-        raise click.BadParameter(
-            f"expected a frame rate in (0, {MAX_FPS:g}], got nan", param_hint="--fps"
-        )
     size = _parse_size(stream_size)
     start_px = _parse_point(start_text)
     say: Callable[[str], None] = (lambda text: click.echo(text, err=True)) if live else click.echo

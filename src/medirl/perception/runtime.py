@@ -10,10 +10,10 @@ wherever ``onnxruntime`` is not installed.
 The export takes about a second, so the exported model is kept on disk between runs
 (:func:`export_cache_dir`: ``$MEDIRL_CACHE_DIR/onnx``, else ``$XDG_CACHE_HOME/medirl/onnx``, else
 ``~/.cache/medirl/onnx``; ``MEDIRL_CACHE_DIR=`` empty turns it off). A file is named by the
-weights' fingerprint, the input size, the versions of torch and of the backbone libraries and
-the source of :mod:`medirl.perception.backbones`, so other weights, libraries or network code
-export again; a file that ONNX Runtime cannot load is exported again and replaced, and a folder
-that cannot be written only costs the export.
+module's fingerprint (its printed tree and weights), the input size, the versions of torch and of
+the backbone libraries and the source of :mod:`medirl.perception.backbones`, so other weights,
+layers, libraries or network code export again; a file that ONNX Runtime cannot load is exported
+again and replaced, and a folder that cannot be written only costs the export.
 """
 
 from __future__ import annotations
